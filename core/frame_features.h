@@ -1,0 +1,39 @@
+// FrameFeatures: what perception hands to cognition for one camera frame.
+//
+// A plain value type; copy it freely. Not synchronised: share a const
+// instance between threads, or give each thread its own.
+#ifndef TOPOS_CORE_FRAME_FEATURES_H_
+#define TOPOS_CORE_FRAME_FEATURES_H_
+
+#include <vector>
+
+namespace topos {
+
+// Layout of the bubble descriptor (thesis appendix A, H1 = H2 = 9): six
+// bubbles of 10 x 10 pan/tilt harmonics, five spatial-filter bubbles first,
+// then the hue bubble. Inside a block, index = 10 * h_pan + h_tilt.
+inline constexpr int kBubbleHarmonics = 10;
+inline constexpr int kBubbleBlockLength = kBubbleHarmonics * kBubbleHarmonics;
+inline constexpr int kBubbleFilterCount = 5;
+inline constexpr int kIntensityBlockBegin = 0;
+inline constexpr int kIntensityBlockLength = kBubbleFilterCount * kBubbleBlockLength;  // 500
+inline constexpr int kHueBlockBegin = kIntensityBlockLength;                           // 500
+inline constexpr int kHueBlockLength = kBubbleBlockLength;                             // 100
+inline constexpr int kBubbleDescriptorLength = kIntensityBlockLength + kHueBlockLength;  // 600
+
+struct FrameFeatures {
+  // The holistic descriptor; kBubbleDescriptorLength values for the bubble
+  // descriptor. Every value is finite and >= 0 (log1p of an energy).
+  std::vector<float> descriptor;
+  // Informativeness statistics (thesis eq. 1.1): mean and population
+  // variance of the frame's value channel V / 255, over the bubble cells.
+  float value_mean = 0.0f;
+  float value_variance = 0.0f;
+  // False when the descriptor has no hue block (its hue values are then all
+  // zero and the hue coherency test must be skipped).
+  bool has_hue = true;
+};
+
+}  // namespace topos
+
+#endif  // TOPOS_CORE_FRAME_FEATURES_H_

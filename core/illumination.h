@@ -1,0 +1,75 @@
+// Illumination invariance (thesis chapter 2): six pure functions from a
+// camera frame to the image the descriptor is computed on.
+//
+// Every function here is pure and thread-safe: it reads its inputs and
+// allocates its output.
+#ifndef TOPOS_CORE_ILLUMINATION_H_
+#define TOPOS_CORE_ILLUMINATION_H_
+
+#include <string_view>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "opencv2/core.hpp"
+
+namespace topos {
+
+enum class IlluminationMethod {
+  kNone = 0,                   // the frame as it is
+  kHistogramEqualization = 1,  // equalise Y of YCbCr only (§2.3)
+  kGammaDct = 2,               // gamma, damped low DCT frequencies (§2.4)
+  kCameraModel = 3,            // log-chromaticity of narrow-band sensors (§2.5), 1 channel
+  kWiener = 4,                 // reflectance by Wiener filtering (§2.6), 1 channel
+  kAdaptiveGamma = 5,          // the thesis's proposal (§2.7), the default
+};
+
+// Stable lower-case names ("none", "histogram_equalization", "gamma_dct",
+// "camera_model", "wiener", "adaptive_gamma"), used by configs and CLIs.
+std::string_view IlluminationMethodName(IlluminationMethod method);
+absl::StatusOr<IlluminationMethod> ParseIlluminationMethod(std::string_view name);
+
+// True for the methods whose output has a single channel (camera model,
+// Wiener): they carry no hue of their own.
+bool IsSingleChannel(IlluminationMethod method);
+
+struct IlluminationOptions {
+  IlluminationMethod method = IlluminationMethod::kAdaptiveGamma;
+
+  // Gamma-normalised DCT (§2.4): V^gamma, the first `gdct_low_frequencies`
+  // non-DC coefficients (zig-zag order) scaled by `gdct_low_frequency_scale`,
+  // DC set to mean^gamma * sqrt(N1 N2), contrast stretch.
+  double gdct_gamma = 0.45;
+  int gdct_low_frequencies = 5;
+  double gdct_low_frequency_scale = 0.5;
+  double gdct_mean = 0.3;
+
+  // Camera model (§2.5): log G - alpha log B - (1 - alpha) log R.
+  double camera_alpha = 0.3975;
+
+  // Wiener filtering (§2.6): (zeta I + D^T D) eta = zeta f per row and column.
+  double wiener_zeta = 0.05;
+
+  // Adaptive gamma (§2.7): gamma(u) = gamma0 + delta_gamma * V'(u), V' the
+  // mean of V (0..255) over a (2r+1) x (2r+1) neighbourhood, r = radius.
+  double ag_gamma0 = 0.4;
+  double ag_delta_gamma = (2.5 - 0.4) / 255.0;
+  int ag_neighbourhood_radius = 7;
+
+  // OK, or INVALID_ARGUMENT naming the offending field.
+  absl::Status Validate() const;
+};
+
+// Applies options.method to `frame` (CV_8UC3 BGR, or CV_8UC1 grey taken as
+// R = G = B; any size >= 1x1).
+//
+// Returns CV_32FC3 BGR in [0, 1] for the colour methods (none, histogram
+// equalisation, gamma DCT, adaptive gamma) and CV_32FC1 in [0, 1] for the
+// single-channel ones (camera model, Wiener). Never NaN or Inf. Errors:
+// INVALID_ARGUMENT for an empty frame, an unsupported type or channel count,
+// or invalid options.
+absl::StatusOr<cv::Mat> ApplyIllumination(const cv::Mat& frame,
+                                          const IlluminationOptions& options);
+
+}  // namespace topos
+
+#endif  // TOPOS_CORE_ILLUMINATION_H_

@@ -1,0 +1,33 @@
+# tests/<folder>/*_test.cc -> one GoogleTest executable each, named
+# <folder>_<file>, linked against every Topos library that exists plus
+# tests/support (data paths, temp dirs). Other .cc files in tests/<folder>/
+# (reference implementations, fixtures) join topos_testing.
+include(GoogleTest)
+
+file(GLOB testing_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cc)
+list(FILTER testing_srcs EXCLUDE REGEX "_test\\.cc$")
+set(_libs topos_core)
+foreach(t topos_bench topos_storage topos_server topos_client topos_grpc)
+  if(TARGET ${t})
+    list(APPEND _libs ${t})
+  endif()
+endforeach()
+add_library(topos_testing STATIC ${testing_srcs})
+target_include_directories(topos_testing PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(topos_testing PUBLIC ${_libs} GTest::gmock)
+target_compile_definitions(topos_testing PUBLIC
+  TOPOS_DATA_DIR="${TOPOS_DATA_DIR}"
+  TOPOS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  TOPOS_BINARY_DIR="${CMAKE_BINARY_DIR}")
+
+file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*_test.cc)
+foreach(src ${test_srcs})
+  get_filename_component(name ${src} NAME_WE)
+  get_filename_component(dir ${src} DIRECTORY)
+  get_filename_component(folder ${dir} NAME)
+  set(target ${folder}_${name})
+  add_executable(${target} ${src})
+  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  target_link_libraries(${target} PRIVATE topos_testing GTest::gmock_main)
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endforeach()
