@@ -1,0 +1,285 @@
+// GCC 12 reports false -Wmaybe-uninitialized inside its AVX-512 intrinsics when
+// Eigen vectorises its reductions with -march=native; the warning is not
+// about this code.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include "core/bubble_descriptor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/bubble_cell_means.h"
+#include "core/bubble_invariants.h"
+#include "core/status_macros.h"
+#include "opencv2/imgproc.hpp"
+
+namespace topos {
+
+namespace {
+
+// Bump whenever the output of the same options changes (formulas, filters,
+// gating): stored descriptors with another fingerprint are not comparable.
+constexpr uint64_t kAlgorithmVersion = 1;
+
+class Fnv1a64 {
+ public:
+  void Bytes(const void* data, size_t size) {
+    const auto* bytes = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < size; ++i) {
+      hash_ ^= bytes[i];
+      hash_ *= 0x100000001b3ULL;
+    }
+  }
+  void Int(int64_t value) { Bytes(&value, sizeof(value)); }
+  void Double(double value) { Bytes(&value, sizeof(value)); }
+  void String(std::string_view value) {
+    Int(static_cast<int64_t>(value.size()));
+    Bytes(value.data(), value.size());
+  }
+  uint64_t hash() const { return hash_; }
+
+ private:
+  uint64_t hash_ = 0xcbf29ce484222325ULL;
+};
+
+uint64_t Fingerprint(const BubbleDescriptorOptions& options, const FilterBank& bank) {
+  Fnv1a64 h;
+  h.String("bubble");
+  h.Int(static_cast<int64_t>(kAlgorithmVersion));
+  const IlluminationOptions& il = options.illumination;
+  h.Int(static_cast<int>(il.method));
+  h.Double(il.gdct_gamma);
+  h.Int(il.gdct_low_frequencies);
+  h.Double(il.gdct_low_frequency_scale);
+  h.Double(il.gdct_mean);
+  h.Double(il.camera_alpha);
+  h.Double(il.wiener_zeta);
+  h.Double(il.ag_gamma0);
+  h.Double(il.ag_delta_gamma);
+  h.Int(il.ag_neighbourhood_radius);
+  h.Double(options.focal_length_px);
+  h.Int(options.reference_width);
+  h.Int(options.working_width);
+  h.Int(options.val_lower);
+  h.Int(options.val_upper);
+  h.Int(options.sat_lower);
+  h.Int(static_cast<int>(options.single_channel_hue));
+  h.Int(bank.size());
+  for (const SpatialFilter& filter : bank.filters()) {
+    h.String(filter.name);
+    for (auto it = filter.kernel.begin<double>(); it != filter.kernel.end<double>(); ++it) {
+      h.Double(*it);
+    }
+  }
+  return h.hash();
+}
+
+absl::Status CheckFrame(const cv::Mat& frame, const char* what) {
+  if (frame.empty()) return absl::InvalidArgumentError(absl::StrCat(what, " is empty"));
+  if (frame.type() != CV_8UC3 && frame.type() != CV_8UC1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, " must be CV_8UC3 (BGR) or CV_8UC1 (grey), got ",
+                     frame.channels(), " channel(s) of depth ", frame.depth()));
+  }
+  return absl::OkStatus();
+}
+
+// V of HSV (max of B, G, R) of an 8-bit frame.
+cv::Mat ValueChannel(const cv::Mat& frame) {
+  if (frame.channels() == 1) return frame;
+  cv::Mat value(frame.size(), CV_8UC1);
+  for (int i = 0; i < frame.rows; ++i) {
+    const uint8_t* bgr = frame.ptr<uint8_t>(i);
+    uint8_t* out = value.ptr<uint8_t>(i);
+    for (int j = 0; j < frame.cols; ++j) {
+      out[j] = std::max({bgr[3 * j], bgr[3 * j + 1], bgr[3 * j + 2]});
+    }
+  }
+  return value;
+}
+
+// The gated hue code of every pixel of an 8-bit BGR or grey image.
+cv::Mat HueCodes(const cv::Mat& bgr_or_grey, const BubbleDescriptorOptions& options) {
+  cv::Mat bgr;
+  if (bgr_or_grey.channels() == 1) {
+    cv::cvtColor(bgr_or_grey, bgr, cv::COLOR_GRAY2BGR);
+  } else {
+    bgr = bgr_or_grey;
+  }
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  cv::Mat codes(hsv.size(), CV_8UC1);
+  for (int i = 0; i < hsv.rows; ++i) {
+    const uint8_t* px = hsv.ptr<uint8_t>(i);
+    uint8_t* out = codes.ptr<uint8_t>(i);
+    for (int j = 0; j < hsv.cols; ++j) {
+      out[j] = GatedHueCode(px[3 * j], px[3 * j + 1], px[3 * j + 2], options);
+    }
+  }
+  return codes;
+}
+
+}  // namespace
+
+uint8_t GatedHueCode(uint8_t hue, uint8_t saturation, uint8_t value,
+                     const BubbleDescriptorOptions& options) {
+  if (value < options.val_lower) return 0;
+  if (saturation < options.sat_lower) {
+    if (value < 128) return 1;
+    return value < options.val_upper ? 254 : 255;
+  }
+  return static_cast<uint8_t>(hue + 38);
+}
+
+absl::Status BubbleDescriptorOptions::Validate() const {
+  TOPOS_RETURN_IF_ERROR(illumination.Validate());
+  if (!std::isfinite(focal_length_px) || focal_length_px <= 0.0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("focal_length_px must be finite and > 0, got ", focal_length_px));
+  }
+  if (reference_width < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("reference_width must be >= 1, got ", reference_width));
+  }
+  if (working_width < 16 || working_width > 8192) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("working_width must be in [16, 8192], got ", working_width));
+  }
+  for (const auto& [name, value] : {std::pair<const char*, int>{"val_lower", val_lower},
+                                    {"val_upper", val_upper},
+                                    {"sat_lower", sat_lower}}) {
+    if (value < 0 || value > 255) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, " must be in [0, 255], got ", value));
+    }
+  }
+  if (val_lower > val_upper) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "val_lower (", val_lower, ") must not exceed val_upper (", val_upper, ")"));
+  }
+  if (single_channel_hue != SingleChannelHue::kFrameHue &&
+      single_channel_hue != SingleChannelHue::kNone) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "single_channel_hue has unknown value ", static_cast<int>(single_channel_hue)));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::unique_ptr<BubbleDescriptor>> BubbleDescriptor::Create(
+    const BubbleDescriptorOptions& options) {
+  TOPOS_RETURN_IF_ERROR(options.Validate());
+  TOPOS_ASSIGN_OR_RETURN(FilterBank bank,
+                         FilterBank::Create(FilterSizeForWorkingWidth(options.working_width)));
+  return std::unique_ptr<BubbleDescriptor>(new BubbleDescriptor(options, std::move(bank)));
+}
+
+BubbleDescriptor::BubbleDescriptor(const BubbleDescriptorOptions& options, FilterBank filter_bank)
+    : options_(options),
+      filter_bank_(std::move(filter_bank)),
+      fingerprint_(Fingerprint(options_, filter_bank_)) {}
+
+double BubbleDescriptor::FocalLengthForWidth(int width) const {
+  return options_.focal_length_px * width / options_.reference_width;
+}
+
+absl::StatusOr<cv::Mat> BubbleDescriptor::ToWorkingSize(const cv::Mat& frame) const {
+  TOPOS_RETURN_IF_ERROR(CheckFrame(frame, "frame"));
+  if (frame.cols <= options_.working_width) return frame;
+  const int height = std::max(
+      1, static_cast<int>(std::lround(static_cast<double>(frame.rows) * options_.working_width /
+                                      frame.cols)));
+  cv::Mat resized;
+  try {
+    cv::resize(frame, resized, cv::Size(options_.working_width, height), 0, 0, cv::INTER_AREA);
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(absl::StrCat("resizing the frame failed: ", e.what()));
+  }
+  return resized;
+}
+
+absl::Status BubbleDescriptor::Compute(const cv::Mat& frame, FrameFeatures* out) const {
+  TOPOS_ASSIGN_OR_RETURN(cv::Mat working, ToWorkingSize(frame));
+  absl::StatusOr<cv::Mat> illuminated;
+  try {
+    illuminated = ApplyIllumination(working, options_.illumination);
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(absl::StrCat("illumination: OpenCV failed: ", e.what()));
+  }
+  if (!illuminated.ok()) return illuminated.status();
+  return ComputeChecked(*illuminated, working, out);
+}
+
+absl::Status BubbleDescriptor::ComputeFromIlluminated(const cv::Mat& illuminated,
+                                                      const cv::Mat& working_frame,
+                                                      FrameFeatures* out) const {
+  TOPOS_RETURN_IF_ERROR(CheckFrame(working_frame, "working_frame"));
+  if (illuminated.type() != CV_32FC3 && illuminated.type() != CV_32FC1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "illuminated image must be CV_32FC3 or CV_32FC1, got ", illuminated.channels(),
+        " channel(s) of depth ", illuminated.depth()));
+  }
+  if (illuminated.size() != working_frame.size()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "illuminated image is ", illuminated.cols, "x", illuminated.rows,
+        " but working_frame is ", working_frame.cols, "x", working_frame.rows));
+  }
+  if (!cv::checkRange(illuminated, /*quiet=*/true, nullptr, 0.0, 1.0 + 1e-6)) {
+    return absl::InvalidArgumentError("illuminated image has values outside [0, 1] or NaN");
+  }
+  return ComputeChecked(illuminated, working_frame, out);
+}
+
+absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
+                                              const cv::Mat& working_frame,
+                                              FrameFeatures* out) const {
+  const int width = working_frame.cols;
+  const int height = working_frame.rows;
+  TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<const PanTiltTable> table,
+                         tables_.Get(width, height, FocalLengthForWidth(width)));
+  FrameFeatures features;
+  features.descriptor.assign(kBubbleDescriptorLength, 0.0f);
+  try {
+    cv::Mat grey;
+    if (illuminated.channels() == 3) {
+      cv::cvtColor(illuminated, grey, cv::COLOR_BGR2GRAY);
+    } else {
+      grey = illuminated;
+    }
+    const std::vector<Eigen::MatrixXd> filter_means = FilterCellMeans(grey, filter_bank_, *table);
+    for (int f = 0; f < kBubbleFilterCount; ++f) {
+      ComputeBubbleInvariants(table->basis, filter_means[f],
+                              features.descriptor.data() + kIntensityBlockBegin +
+                                  f * kBubbleBlockLength);
+    }
+
+    cv::Mat hue_source;
+    if (illuminated.channels() == 3) {
+      illuminated.convertTo(hue_source, CV_8U, 255.0);
+    } else if (options_.single_channel_hue == SingleChannelHue::kFrameHue) {
+      hue_source = working_frame;
+    }
+    features.has_hue = !hue_source.empty();
+    if (features.has_hue) {
+      const Eigen::MatrixXd hue_means =
+          ChannelCellMeans(HueCodes(hue_source, options_), *table, 255.0);
+      ComputeBubbleInvariants(table->basis, hue_means,
+                              features.descriptor.data() + kHueBlockBegin);
+    }
+
+    const Eigen::MatrixXd value_means = ChannelCellMeans(ValueChannel(working_frame), *table, 255.0);
+    const double mean = value_means.mean();
+    features.value_mean = static_cast<float>(mean);
+    features.value_variance = static_cast<float>((value_means.array() - mean).square().mean());
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(absl::StrCat("bubble descriptor: OpenCV failed: ", e.what()));
+  }
+  *out = std::move(features);
+  return absl::OkStatus();
+}
+
+}  // namespace topos
