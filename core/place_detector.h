@@ -1,0 +1,236 @@
+// PlaceDetector: incremental place detection on one robot's frame stream
+// (thesis §1.2, §2.8.2; original-system.md §2.1, with its bugs fixed).
+//
+// The stream is cut into places (maximal runs of coherent informative
+// frames) separated by temporal windows (transitions). Each frame is pushed
+// once; a place is handed back, with its subplaces, when the window that ends
+// it closes, or at Finish().
+//
+// Definitions. k is the frame's stream position (0-based count of accepted
+// frames of every kind; the caller's frame ids may have gaps and are only
+// required to increase). `prev` is the last informative frame.
+//   informative  value_mean > τ_μ AND value_variance > τ_σ (eq. 1.1).
+//   κ_I          χ²(intensity block 0–499 of the frame, of prev), eq. 1.2.
+//   κ_H          χ²(hue block 500–599 ...), only if both frames have hue.
+//   coherent     κ_I <= τ_κ AND (κ_H <= τ_κHue, or hue not compared).
+//   window       W = [start, end]: stream positions of its first and last
+//                incoherent/uninformative frame, plus its informative frames.
+//   reservoir R  coherent frames that arrived after W.end.
+//
+// Rules, per frame:
+//   1. Bad input (descriptor length != 600, a NaN/Inf/negative value, a
+//      non-finite value_mean/value_variance, frame id not above the last one)
+//      is refused with INVALID_ARGUMENT and changes nothing.
+//   2. Uninformative: never a member of a place, never `prev`. No window:
+//      open W = [k, k]. Window open: W.end = k, and R joins W's frames
+//      (those coherent frames were inside the transition after all).
+//   3. Informative with no `prev` (the stream's first): status FIRST, and
+//      handled as coherent (there is nothing to be incoherent with).
+//   4. Coherent, no window: appended to the current place.
+//   5. Coherent, window open, k − W.end <= τ_n: appended to R.
+//   6. Coherent, window open, k − W.end > τ_n: the window closes.
+//      a. Valid, W.end − W.start >= τ_w: the current place closes (rule 8);
+//         a new place starts with R then this frame. W's frames are the
+//         transition and belong to no place.
+//      b. Noisy otherwise: the interruption was noise, so W's informative
+//         frames, then R, then this frame are appended, in stream order, to
+//         the place W interrupted.
+//   7. Incoherent: no window: open W = [k, k] holding this frame. Window open:
+//      W.end = k; R then this frame join W's frames. An incoherent frame is
+//      never appended to a place directly.
+//   8. Closing a place: at least τ_p frames -> emitted as a DetectedPlace
+//      (frame ids, descriptors, mean, subplaces of core/subplaces.h with τ_d);
+//      fewer -> discarded, and FrameResult::discarded_place_frames says how
+//      many frames were lost.
+//   9. Finish(): the current place closes by rule 8; an open window and its
+//      reservoir are dropped (a transition with nothing after it); the
+//      detector then restarts as new (a new stream, frame ids may restart).
+//
+// Deviations from the original (original-system.md §2.1) and why:
+//   - Rule 6b: the original put only R + this frame back, losing the noisy
+//     window's informative frames.
+//   - Rules 2 and 7: the original cleared R whenever the window extended,
+//     discarding coherent frames; here they stay with the window, and reach
+//     the place if the window proves noisy.
+//   - Rule 7: the original, on an incoherent frame exactly τ_n + 1 frames
+//     after W.end, closed the window and opened a new one (a noisy close even
+//     appended the incoherent frame to the place). Here an incoherent frame
+//     always extends an open window: a window closes only on coherent
+//     frames, after more than τ_n of them in a row, so one transition is not
+//     split in two around a single frame.
+//   - Rule 2: the original extended the window on an uninformative frame
+//     regardless of τ_n; that is kept (and rule 7 now agrees with it).
+//   - Rule 3: the original appended the first informative frame to the place
+//     even while a window was open.
+//   - χ² has an ε (core/chi_square.h), and the hue test is skipped for
+//     frames without hue instead of comparing two blocks of zeros.
+//   - value_mean/value_variance are taken as given; FrameFeatures defines
+//     them on V / 255, the scale the thresholds assume (the original's
+//     unnormalised V made the informativeness test never fire).
+//   - τ_w and τ_n count stream positions, so uninformative frames count, as in
+//     the original's frame counter; the caller's ids are labels only.
+//
+// Ownership and thread-safety: a plain value (copyable, movable) that owns
+// copies of the descriptors it holds; not synchronised — one detector per
+// robot stream, driven by one thread at a time.
+#ifndef TOPOS_CORE_PLACE_DETECTOR_H_
+#define TOPOS_CORE_PLACE_DETECTOR_H_
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/chi_square.h"
+#include "core/detected_place.h"
+#include "core/frame_features.h"
+#include "core/slink.h"
+#include "core/subplaces.h"
+
+namespace topos {
+
+namespace v1 {
+class PlaceDetectorState;
+}  // namespace v1
+
+// Thresholds; defaults are the original launch files' (Freiburg, original
+// descriptor). τ_κ / τ_κHue were tuned for the original descriptor's scale.
+// Field names follow topos.v1.DetectorConfig.
+struct PlaceDetectorOptions {
+  // τ_w: a window closes as valid (separating two places) when the span of
+  // its incoherent/uninformative frames, end − start, is at least this. >= 0.
+  int min_window_length = 3;
+  // τ_n: an open window absorbs up to this many coherent frames after its
+  // last incoherent one; the next coherent frame closes it. >= 0.
+  int window_close_length = 1;
+  // τ_p: places with fewer frames are discarded. >= 1.
+  int min_place_frames = 15;
+  // τ_κ: coherency threshold on χ² of the intensity block. Finite, >= 0.
+  double intensity_coherency_threshold = 0.8;
+  // τ_κHue: coherency threshold on χ² of the hue block. Finite, >= 0.
+  double hue_coherency_threshold = 0.5;
+  // τ_μ, τ_σ: a frame is informative iff value_mean > τ_μ and
+  // value_variance > τ_σ. Finite.
+  double min_value_mean = 0.1;
+  double min_value_variance = 0.01;
+  // τ_d: subplace clusters of at most this many frames are outliers. >= 0.
+  int max_outlier_cluster_size = kDefaultSubplaceMinClusterExclusive;
+  // ε of the χ² denominator. Finite, > 0.
+  double chi_square_epsilon = kDefaultChiSquareEpsilon;
+
+  // OK, or INVALID_ARGUMENT naming the first offending field.
+  absl::Status Validate() const;
+};
+
+enum class FrameStatus {
+  kFirst,          // the stream's first informative frame
+  kCoherent,       // coherent with the previous informative frame
+  kIncoherent,     // informative but not coherent
+  kUninformative,  // fails eq. 1.1
+};
+
+const char* FrameStatusName(FrameStatus status);
+
+enum class WindowClose {
+  kNone,   // no window closed on this frame
+  kValid,  // a valid window closed: the place before it ended (rule 6a)
+  kNoisy,  // a noisy window closed back into the place (rule 6b)
+};
+
+struct FrameResult {
+  FrameStatus status = FrameStatus::kUninformative;
+  bool informative = false;
+  // κ_I and κ_H against the previous informative frame; 0 unless computed
+  // (status kCoherent or kIncoherent; κ_H only when hue_compared).
+  double intensity_distance = 0.0;
+  double hue_distance = 0.0;
+  bool hue_compared = false;
+  // Whether a window is open after this frame.
+  bool window_open = false;
+  WindowClose window_close = WindowClose::kNone;
+  // The place that closed on this frame, if it had at least τ_p frames.
+  std::optional<DetectedPlace> closed_place;
+  // Frames of a place that closed on this frame with fewer than τ_p frames.
+  int discarded_place_frames = 0;
+};
+
+struct FinishResult {
+  std::optional<DetectedPlace> closed_place;
+  int discarded_place_frames = 0;
+  // Informative frames of the open window and its reservoir, dropped.
+  int dropped_window_frames = 0;
+};
+
+class PlaceDetector {
+ public:
+  // INVALID_ARGUMENT if the options do not validate.
+  static absl::StatusOr<PlaceDetector> Create(const PlaceDetectorOptions& options);
+
+  // Restores a detector saved by ToProto(). Every field is validated against
+  // `options` and the invariants of the rules above; a corrupt or
+  // inconsistent state gives INVALID_ARGUMENT naming the field.
+  static absl::StatusOr<PlaceDetector> FromProto(const PlaceDetectorOptions& options,
+                                                 const v1::PlaceDetectorState& state);
+
+  // Processes one frame (rules 1–8). On error nothing changes.
+  absl::StatusOr<FrameResult> Push(uint64_t frame_id, const FrameFeatures& features);
+
+  // Ends the stream (rule 9) and resets the detector.
+  FinishResult Finish();
+
+  // The whole state, for FromProto().
+  v1::PlaceDetectorState ToProto() const;
+
+  const PlaceDetectorOptions& options() const { return options_; }
+  // Frames of the current (open) place.
+  int current_place_size() const { return static_cast<int>(place_.size()); }
+  bool window_open() const { return window_.has_value(); }
+  uint64_t frames_accepted() const { return frames_accepted_; }
+  uint64_t places_emitted() const { return places_emitted_; }
+  uint64_t places_discarded() const { return places_discarded_; }
+  uint64_t valid_windows() const { return valid_windows_; }
+  uint64_t noisy_windows() const { return noisy_windows_; }
+
+ private:
+  // An informative frame held by the detector.
+  struct HeldFrame {
+    uint64_t frame_id = 0;
+    std::vector<float> descriptor;
+  };
+  struct Window {
+    uint64_t start = 0;  // stream positions
+    uint64_t end = 0;
+    std::vector<HeldFrame> frames;
+  };
+
+  explicit PlaceDetector(const PlaceDetectorOptions& options) : options_(options) {}
+
+  absl::Status ValidateFrame(uint64_t frame_id, const FrameFeatures& features) const;
+  void AppendToPlace(HeldFrame frame);
+  // Moves the reservoir, in order, to the end of `out`.
+  void DrainReservoirInto(std::vector<HeldFrame>* out);
+  // Rule 8: closes the current place into `result` and starts an empty one.
+  void ClosePlace(std::optional<DetectedPlace>* closed, int* discarded);
+
+  PlaceDetectorOptions options_;
+  uint64_t frames_accepted_ = 0;
+  std::optional<uint64_t> last_frame_id_;
+  // The current place: frame ids and descriptors in stream order, and their
+  // subplace hierarchy, grown one frame at a time.
+  std::vector<uint64_t> place_;
+  std::vector<std::vector<float>> place_descriptors_;
+  SlinkHierarchy place_hierarchy_;
+  std::optional<Window> window_;
+  std::vector<HeldFrame> reservoir_;
+  std::optional<HeldFrame> previous_;
+  bool previous_has_hue_ = false;
+  uint64_t places_emitted_ = 0;
+  uint64_t places_discarded_ = 0;
+  uint64_t valid_windows_ = 0;
+  uint64_t noisy_windows_ = 0;
+};
+
+}  // namespace topos
+
+#endif  // TOPOS_CORE_PLACE_DETECTOR_H_
