@@ -1,0 +1,271 @@
+// PlaceMemory: the hierarchical place memory — recognition and learning of
+// detected places (thesis §1.2, §3.3, §3.5, §3.6).
+//
+// Learned places are the leaves of a single-linkage tree (core/place_tree.h)
+// over their anchor means. Every node — internal node, leaf (place) and learned
+// subplace — keeps a one-class RBF SVM (core/one_class_svm.h) trained when the
+// node changes, never at query time. Internal nodes also keep their mean,
+// weighted by member frame count and refreshed whenever a place grows.
+//
+// Recognition of a detected place D with subplaces D_j (weights
+// w_j = |D_j| / Σ|D_j|) walks down from the root: at each level it picks the
+// child N' maximising g_N'(D) = Σ_j w_j (ρ(Ī_j, Ī_N') + η_N'(D_j)) (ρ the
+// Pearson correlation over the 600 values, η the fraction of D_j's frames the
+// node's SVM accepts, ties to the first child) and stops with "new place" when
+// g <= τ_r. At a leaf, the learned subplace l maximising
+// f_l(D) = Σ_j w_j (ρ(Ī_j, Ī_l) + η_l(D_j)) is reported with f as the score.
+//
+// Feature scaling for the SVMs: one per-map affine map x' = (x - lo)/(hi - lo)
+// with lo/hi the smallest/largest descriptor value of the first learned place,
+// frozen from then on (the original scaled by one global min/max to [0, 1]
+// before every training). It keeps γ meaningful — with γ = 1 two frames whose
+// scaled distance² is 1 get kernel e^-1 — and, being fixed, keeps models
+// comparable as the map grows.
+//
+// Large memories (beyond the thesis's ~20 places):
+//  * Training sets are capped: a node trains on a deterministic bottom-K sample
+//    (K = max_training_vectors) of its member frames — each frame has a fixed
+//    pseudo-random priority hash(leaf, frame) and a node keeps the K frames of
+//    smallest priority (the union of its children's samples, cut to K). A node
+//    with <= K frames trains on all of them (the thesis), and a node is
+//    retrained only when its sample changed, so most of a long path above a
+//    new leaf keeps its model.
+//  * With more than exact_walk_max_places places (default 64), recognition
+//    does not walk from the root (single-linkage trees chain, so the walk would
+//    be nearly linear): a CandidateIndex (random projection of standardised
+//    means) proposes candidate_count places, they are re-ranked by the exact
+//    Σ_j w_j ρ, and the best verified_candidates are confirmed bottom-up with
+//    the walk's own test on the confirm_levels lowest levels of their path
+//    (g > τ_r at the leaf and each ancestor, and each beats its sibling). The
+//    best confirmed leaf wins. Up to exact_walk_max_places places, behaviour
+//    is exactly the thesis walk.
+//
+// Determinism: the same options and the same sequence of calls give the same
+// tree, models, decisions and ToProto() bytes (no clocks, no global RNG).
+//
+// Thread-safety: a plain value; const methods (Recognize, accessors, ToProto)
+// may run concurrently; mutators need exclusive access.
+#ifndef TOPOS_CORE_PLACE_MEMORY_H_
+#define TOPOS_CORE_PLACE_MEMORY_H_
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/candidate_index.h"
+#include "core/detected_place.h"
+#include "core/frame_features.h"
+#include "core/one_class_svm.h"
+#include "core/place_tree.h"
+#include "core/slink.h"
+#include "topos/v1/memory_state.pb.h"
+
+namespace topos {
+
+struct PlaceMemoryOptions {
+  // τ_r: recognise only while g > τ_r (thesis Table 2.3).
+  double recognition_threshold = 1.8;
+  // SVM parameters (original-system §3.4: ν = 0.9, γ = 1).
+  OneClassSvmParams svm;
+  // Learn without recognising while fewer places are known (original: 3).
+  int min_places_for_recognition = 3;
+  // Cap on every SVM's training set (bottom-K sample, see above).
+  int max_training_vectors = 64;
+  // Up to this many places, recognition is exactly the thesis's walk.
+  int exact_walk_max_places = 64;
+  // Large memories: flat candidates, how many get the SVM confirmation, and
+  // how many path levels above the leaf are checked.
+  int candidate_count = 16;
+  int verified_candidates = 4;
+  int confirm_levels = 2;
+  int projection_dimension = 32;
+  // Descriptor length every frame must have.
+  int descriptor_length = kBubbleDescriptorLength;
+
+  // OK, or INVALID_ARGUMENT naming the offending field.
+  absl::Status Validate() const;
+};
+
+// A frame of a learned place: (leaf index, frame index inside the place).
+struct FrameRef {
+  uint32_t leaf = 0;
+  uint32_t frame = 0;
+  bool operator==(const FrameRef&) const = default;
+};
+
+// A one-class SVM whose support vectors are learned frames.
+struct FrameSvm {
+  std::vector<FrameRef> support;
+  std::vector<double> coefficients;
+  double rho = 0.0;
+  bool operator==(const FrameSvm&) const = default;
+};
+
+struct LearnedSubplace {
+  std::vector<int> frames;  // indices into LearnedPlace frames, ascending
+  std::vector<float> mean;
+  FrameSvm model;
+};
+
+struct LearnedPlace {
+  uint64_t id = 0;
+  int leaf = 0;
+  std::vector<uint64_t> frame_ids;
+  std::vector<float> descriptors;  // frame-major, frame_count() x dimension
+  std::vector<float> mean;         // current mean of all frames
+  std::vector<LearnedSubplace> subplaces;
+  FrameSvm model;
+  std::vector<std::string> sources;  // first-contribution order
+
+  int frame_count() const { return static_cast<int>(frame_ids.size()); }
+};
+
+// An internal tree node's derived state.
+struct InternalNode {
+  std::vector<float> mean;   // frame-count weighted
+  int64_t frame_count = 0;
+  std::vector<FrameRef> sample;  // bottom-K training sample, by priority
+  FrameSvm model;
+};
+
+struct RecognitionStep {
+  TreeNode node;
+  double score = 0.0;  // g_node(D)
+};
+
+struct Recognition {
+  bool recognized = false;
+  uint64_t place_id = 0;  // 0 unless recognised
+  int subplace = -1;      // s*, index into the place's subplaces
+  double score = 0.0;     // f_{s*}(D) if recognised, else the last g evaluated
+  // Top-down chosen nodes with their g (the last one failed τ_r if not
+  // recognised). For large memories: the confirmed levels of the winner.
+  std::vector<RecognitionStep> path;
+  bool used_candidate_search = false;
+};
+
+enum class DecisionKind { kLearned, kRecognized };
+
+struct Decision {
+  DecisionKind kind = DecisionKind::kLearned;
+  uint64_t place_id = 0;
+  int subplace = -1;  // recognised: s*; learned: 0
+  double score = 0.0;
+  Recognition recognition;
+  // Records to persist: these places' and nodes' PlaceRecord()/NodeRecord()
+  // changed (nodes: SLINK entry or model).
+  std::vector<uint64_t> changed_places;
+  std::vector<int> changed_nodes;
+};
+
+class PlaceMemory {
+ public:
+  static absl::StatusOr<PlaceMemory> Create(const PlaceMemoryOptions& options);
+
+  // Query only; nothing changes. INVALID_ARGUMENT for a bad DetectedPlace.
+  // Not recognised while size() < min_places_for_recognition.
+  absl::StatusOr<Recognition> Recognize(const DetectedPlace& place) const;
+
+  // Recognise-or-learn and apply (learn only while size() <
+  // min_places_for_recognition). On error the memory is unchanged.
+  absl::StatusOr<Decision> Observe(const DetectedPlace& place, std::string_view source);
+
+  // Learns `place` as a new place (id = next id, from 1).
+  absl::StatusOr<Decision> Learn(const DetectedPlace& place, std::string_view source);
+
+  // Merges `place` into learned place `place_id`: each query subplace joins
+  // its best learned subplace (by ρ + η) if that exceeds τ_r, else becomes a
+  // new subplace. NOT_FOUND for an unknown id.
+  absl::StatusOr<Decision> Merge(uint64_t place_id, const DetectedPlace& place,
+                                 std::string_view source);
+
+  // Learns many places at once, exactly as successive Learn() calls would
+  // (no recognition). `hierarchy`, if given, must be the SLINK hierarchy of
+  // the places' means in this order (e.g. computed in exact low-dimensional
+  // coordinates by a benchmark); otherwise it is computed here, O(N² d).
+  absl::Status BulkLearn(const std::vector<DetectedPlace>& places, std::string_view source,
+                         const SlinkHierarchy* hierarchy = nullptr);
+
+  int size() const { return static_cast<int>(places_.size()); }
+  const PlaceMemoryOptions& options() const { return options_; }
+  const std::vector<LearnedPlace>& places() const { return places_; }
+  // nullptr for an unknown id.
+  const LearnedPlace* place(uint64_t place_id) const;
+  const PlaceTree& tree() const { return tree_; }
+  const InternalNode& node(int key) const { return nodes_[key]; }
+  // Mean of a node (leaf: the place's current mean).
+  std::span<const float> NodeMean(TreeNode node) const;
+  // Number of SVM trainings performed since creation or restore.
+  int64_t training_count() const { return training_count_; }
+  // Approximate resident bytes of the memory's state.
+  size_t MemoryBytes() const;
+
+  // Serialised forms. PlaceRecord/NodeRecord are the per-record pieces of
+  // ToProto(); FromProto validates everything (INVALID_ARGUMENT /
+  // DATA_LOSS naming the field) and rebuilds the derived state.
+  topos::v1::MemoryState ToProto() const;
+  absl::StatusOr<topos::v1::LearnedPlaceRecord> PlaceRecord(uint64_t place_id) const;
+  absl::StatusOr<topos::v1::TreeNodeRecord> NodeRecord(int key) const;
+  static absl::StatusOr<PlaceMemory> FromProto(const topos::v1::MemoryState& state);
+
+ private:
+  struct Query;  // a validated, preprocessed DetectedPlace
+
+  explicit PlaceMemory(const PlaceMemoryOptions& options);
+
+  // Mean of the given frames of a frame-major descriptor array (the one
+  // formula used everywhere, so restored state is bit-identical).
+  static std::vector<float> MeanOfFrames(const std::vector<float>& descriptors, int dimension,
+                                         std::span<const int> frames);
+
+  absl::StatusOr<Query> PrepareQuery(const DetectedPlace& place) const;
+  Recognition RecognizeQuery(const Query& query) const;
+  Recognition WalkFromRoot(const Query& query) const;
+  Recognition SearchCandidates(const Query& query) const;
+  // g_node(D), f_l(D) and their pieces.
+  double NodeScore(const Query& query, TreeNode node) const;
+  double SubplaceScore(const Query& query, int query_subplace, const std::vector<double>& z,
+                       const FrameSvm& model) const;
+  void FinishAtLeaf(const Query& query, int leaf, Recognition* out) const;
+  double AcceptedFraction(const FrameSvm& model, const Query& query, int query_subplace) const;
+
+  Decision LearnQuery(const Query& query, std::string_view source);
+  Decision MergeQuery(int leaf, const Query& query, std::string_view source);
+
+  // Derived-state maintenance.
+  void FreezeScale(const Query& query);
+  std::vector<FrameRef> LeafSample(int leaf) const;
+  std::vector<FrameRef> SubplaceSample(int leaf, int subplace) const;
+  const std::vector<FrameRef>& SampleOf(TreeNode node) const;
+  int64_t FrameCountOf(TreeNode node) const;
+  // Recomputes mean and sample of internal node `key`; retrains if the
+  // sample changed (or `force`). Returns true if the model changed.
+  bool RefreshInternal(int key, bool force);
+  // Recomputes mean and frame count of internal node `key` from its children
+  // and returns its bottom-K sample (not stored).
+  std::vector<FrameRef> DeriveInternal(int key);
+  // Trains a model on `sample` (counted in training_count()).
+  FrameSvm Train(const std::vector<FrameRef>& sample);
+  void RefreshLeafModels(int leaf, const std::vector<int>& changed_subplaces, bool force);
+  Eigen::MatrixXd GatherScaled(const std::vector<FrameRef>& refs) const;
+  std::span<const float> Frame(FrameRef ref) const;
+
+  PlaceMemoryOptions options_;
+  bool scale_frozen_ = false;
+  double scale_low_ = 0.0;
+  double scale_high_ = 1.0;
+  std::vector<LearnedPlace> places_;
+  std::vector<std::vector<FrameRef>> leaf_samples_;  // per leaf, bottom-K of its frames
+  std::vector<InternalNode> nodes_;                  // by internal key
+  PlaceTree tree_;
+  CandidateIndex index_;
+  int64_t training_count_ = 0;
+};
+
+}  // namespace topos
+
+#endif  // TOPOS_CORE_PLACE_MEMORY_H_

@@ -1,0 +1,283 @@
+// PlaceMemory's serialised form (proto/topos/v1/memory_state.proto): records
+// out, validated records in. Derived state (means, training samples, the
+// candidate index, leader lists) is never stored; it is rebuilt on restore.
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/place_memory.h"
+#include "core/status_macros.h"
+
+namespace topos {
+namespace {
+
+constexpr uint32_t kFormatVersion = 1;
+
+void SvmToProto(const FrameSvm& model, topos::v1::OneClassSvmState* out) {
+  out->set_rho(model.rho);
+  for (const FrameRef& r : model.support) {
+    topos::v1::FrameRef* ref = out->add_support_vectors();
+    ref->set_leaf(r.leaf);
+    ref->set_frame(r.frame);
+  }
+  out->mutable_coefficients()->Add(model.coefficients.begin(), model.coefficients.end());
+}
+
+// frame_counts[leaf] bounds the references.
+absl::StatusOr<FrameSvm> SvmFromProto(const topos::v1::OneClassSvmState& in,
+                                      const std::vector<int>& frame_counts,
+                                      const std::string& field) {
+  if (in.support_vectors_size() != in.coefficients_size()) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": ", in.support_vectors_size(),
+                                                   " support vectors for ",
+                                                   in.coefficients_size(), " coefficients"));
+  }
+  if (!std::isfinite(in.rho())) return absl::InvalidArgumentError(field + ".rho is not finite");
+  FrameSvm out;
+  out.rho = in.rho();
+  for (int i = 0; i < in.support_vectors_size(); ++i) {
+    const topos::v1::FrameRef& r = in.support_vectors(i);
+    if (r.leaf() >= frame_counts.size() || static_cast<int>(r.frame()) >= frame_counts[r.leaf()]) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ".support_vectors[", i, "] refers to a missing frame"));
+    }
+    if (!std::isfinite(in.coefficients(i))) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".coefficients[", i, "] is not finite"));
+    }
+    out.support.push_back({r.leaf(), r.frame()});
+    out.coefficients.push_back(in.coefficients(i));
+  }
+  return out;
+}
+
+void OptionsToProto(const PlaceMemoryOptions& o, topos::v1::PlaceMemoryOptionsState* out) {
+  out->set_recognition_threshold(o.recognition_threshold);
+  out->set_svm_nu(o.svm.nu);
+  out->set_svm_gamma(o.svm.gamma);
+  out->set_svm_tolerance(o.svm.tolerance);
+  out->set_min_places_for_recognition(o.min_places_for_recognition);
+  out->set_max_training_vectors(o.max_training_vectors);
+  out->set_exact_walk_max_places(o.exact_walk_max_places);
+  out->set_candidate_count(o.candidate_count);
+  out->set_verified_candidates(o.verified_candidates);
+  out->set_confirm_levels(o.confirm_levels);
+  out->set_projection_dimension(o.projection_dimension);
+  out->set_descriptor_length(o.descriptor_length);
+}
+
+PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in) {
+  // uint32 fields are clamped into int range so Validate() sees the problem.
+  auto to_int = [](uint32_t v) { return v > 1u << 30 ? -1 : static_cast<int>(v); };
+  PlaceMemoryOptions o;
+  o.recognition_threshold = in.recognition_threshold();
+  o.svm.nu = in.svm_nu();
+  o.svm.gamma = in.svm_gamma();
+  o.svm.tolerance = in.svm_tolerance();
+  o.min_places_for_recognition = to_int(in.min_places_for_recognition());
+  o.max_training_vectors = to_int(in.max_training_vectors());
+  o.exact_walk_max_places = to_int(in.exact_walk_max_places());
+  o.candidate_count = to_int(in.candidate_count());
+  o.verified_candidates = to_int(in.verified_candidates());
+  o.confirm_levels = to_int(in.confirm_levels());
+  o.projection_dimension = to_int(in.projection_dimension());
+  o.descriptor_length = to_int(in.descriptor_length());
+  return o;
+}
+
+absl::Status CheckFinite(const google::protobuf::RepeatedField<float>& values, int length,
+                         const std::string& field) {
+  if (values.size() != length) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, " has ", values.size(), " values, want ", length));
+  }
+  for (int i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(values[i])) {
+      return absl::InvalidArgumentError(absl::StrCat(field, "[", i, "] is not finite"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<topos::v1::LearnedPlaceRecord> PlaceMemory::PlaceRecord(uint64_t place_id) const {
+  const LearnedPlace* p = place(place_id);
+  if (p == nullptr) return absl::NotFoundError(absl::StrCat("place_id ", place_id, " is unknown"));
+  topos::v1::LearnedPlaceRecord out;
+  out.set_place_id(p->id);
+  out.set_leaf_index(p->leaf);
+  const std::span<const float> anchor = tree_.anchor(p->leaf);
+  out.mutable_anchor_mean()->Add(anchor.begin(), anchor.end());
+  const size_t d = options_.descriptor_length;
+  for (int f = 0; f < p->frame_count(); ++f) {
+    topos::v1::LearnedFrame* frame = out.add_frames();
+    frame->set_frame_id(p->frame_ids[f]);
+    frame->mutable_values()->Add(p->descriptors.begin() + f * d,
+                                     p->descriptors.begin() + (f + 1) * d);
+  }
+  for (const LearnedSubplace& s : p->subplaces) {
+    topos::v1::LearnedSubplace* sub = out.add_subplaces();
+    for (int f : s.frames) sub->add_frames(f);
+    SvmToProto(s.model, sub->mutable_model());
+  }
+  SvmToProto(p->model, out.mutable_model());
+  for (const std::string& s : p->sources) out.add_sources(s);
+  return out;
+}
+
+absl::StatusOr<topos::v1::TreeNodeRecord> PlaceMemory::NodeRecord(int key) const {
+  if (key < 0 || key >= tree_.internal_count()) {
+    return absl::NotFoundError(absl::StrCat("node key ", key, " is unknown"));
+  }
+  topos::v1::TreeNodeRecord out;
+  out.set_key(key);
+  out.set_pointer(tree_.pointer(key));
+  out.set_height(tree_.height(key));
+  SvmToProto(nodes_[key].model, out.mutable_model());
+  return out;
+}
+
+topos::v1::MemoryState PlaceMemory::ToProto() const {
+  topos::v1::MemoryState out;
+  out.set_format_version(kFormatVersion);
+  OptionsToProto(options_, out.mutable_options());
+  out.set_scale_frozen(scale_frozen_);
+  out.set_scale_low(scale_low_);
+  out.set_scale_high(scale_high_);
+  out.set_next_place_id(places_.size() + 1);
+  for (const LearnedPlace& p : places_) *out.add_places() = *PlaceRecord(p.id);
+  for (int k = 0; k < tree_.internal_count(); ++k) *out.add_nodes() = *NodeRecord(k);
+  return out;
+}
+
+absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState& state) {
+  if (state.format_version() != kFormatVersion) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("format_version ", state.format_version(), " is not ", kFormatVersion));
+  }
+  const PlaceMemoryOptions options = OptionsFromProto(state.options());
+  if (absl::Status s = options.Validate(); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("options.", s.message()));
+  }
+  PlaceMemory memory(options);
+  const int n = state.places_size();
+  const int d = options.descriptor_length;
+  if (state.next_place_id() != static_cast<uint64_t>(n) + 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("next_place_id ", state.next_place_id(), " does not follow ", n, " places"));
+  }
+  if (state.nodes_size() != (n > 0 ? n - 1 : 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("nodes: ", state.nodes_size(), " records for ", n, " places"));
+  }
+  if (n > 0) {
+    if (!state.scale_frozen() || !std::isfinite(state.scale_low()) ||
+        !std::isfinite(state.scale_high()) || !(state.scale_high() > state.scale_low())) {
+      return absl::InvalidArgumentError("scale_low/scale_high: not a frozen, finite, increasing pair");
+    }
+    memory.scale_frozen_ = true;
+    memory.scale_low_ = state.scale_low();
+    memory.scale_high_ = state.scale_high();
+  }
+
+  // Places first (models refer to frames of any place).
+  std::vector<int> frame_counts(n);
+  std::vector<float> anchors;
+  anchors.reserve(static_cast<size_t>(n) * d);
+  for (int i = 0; i < n; ++i) {
+    const topos::v1::LearnedPlaceRecord& r = state.places(i);
+    const std::string field = absl::StrCat("places[", i, "]");
+    if (r.leaf_index() != static_cast<uint32_t>(i) || r.place_id() != static_cast<uint64_t>(i) + 1) {
+      return absl::InvalidArgumentError(field + ": leaf_index/place_id out of sequence");
+    }
+    TOPOS_RETURN_IF_ERROR(CheckFinite(r.anchor_mean(), d, field + ".anchor_mean"));
+    if (r.frames_size() == 0) return absl::InvalidArgumentError(field + ".frames is empty");
+    frame_counts[i] = r.frames_size();
+    LearnedPlace p;
+    p.id = r.place_id();
+    p.leaf = i;
+    p.descriptors.reserve(static_cast<size_t>(r.frames_size()) * d);
+    for (int f = 0; f < r.frames_size(); ++f) {
+      TOPOS_RETURN_IF_ERROR(CheckFinite(r.frames(f).values(), d,
+                                        absl::StrCat(field, ".frames[", f, "].descriptor")));
+      p.frame_ids.push_back(r.frames(f).frame_id());
+      p.descriptors.insert(p.descriptors.end(), r.frames(f).values().begin(),
+                           r.frames(f).values().end());
+    }
+    if (r.subplaces_size() == 0) return absl::InvalidArgumentError(field + ".subplaces is empty");
+    for (int s = 0; s < r.subplaces_size(); ++s) {
+      const topos::v1::LearnedSubplace& sub = r.subplaces(s);
+      const std::string sub_field = absl::StrCat(field, ".subplaces[", s, "].frames");
+      if (sub.frames_size() == 0) return absl::InvalidArgumentError(sub_field + " is empty");
+      LearnedSubplace learned;
+      for (int k = 0; k < sub.frames_size(); ++k) {
+        const uint32_t f = sub.frames(k);
+        if (f >= static_cast<uint32_t>(r.frames_size()) || (k > 0 && f <= sub.frames(k - 1))) {
+          return absl::InvalidArgumentError(
+              absl::StrCat(sub_field, "[", k, "] is out of range or not ascending"));
+        }
+        learned.frames.push_back(static_cast<int>(f));
+      }
+      p.subplaces.push_back(std::move(learned));
+    }
+    for (const std::string& s : r.sources()) p.sources.push_back(s);
+    anchors.insert(anchors.end(), r.anchor_mean().begin(), r.anchor_mean().end());
+    memory.places_.push_back(std::move(p));
+  }
+  for (int i = 0; i < n; ++i) {
+    const topos::v1::LearnedPlaceRecord& r = state.places(i);
+    const std::string field = absl::StrCat("places[", i, "]");
+    LearnedPlace& p = memory.places_[i];
+    TOPOS_ASSIGN_OR_RETURN(p.model, SvmFromProto(r.model(), frame_counts, field + ".model"));
+    for (int s = 0; s < r.subplaces_size(); ++s) {
+      TOPOS_ASSIGN_OR_RETURN(
+          p.subplaces[s].model,
+          SvmFromProto(r.subplaces(s).model(), frame_counts,
+                       absl::StrCat(field, ".subplaces[", s, "].model")));
+    }
+  }
+
+  // The tree.
+  std::vector<int> pointer(n);
+  std::vector<double> height(n);
+  for (int k = 0; k + 1 < n; ++k) {
+    const topos::v1::TreeNodeRecord& r = state.nodes(k);
+    if (r.key() != static_cast<uint32_t>(k)) {
+      return absl::InvalidArgumentError(absl::StrCat("nodes[", k, "].key is ", r.key()));
+    }
+    pointer[k] = r.pointer() > static_cast<uint32_t>(n) ? n : static_cast<int>(r.pointer());
+    height[k] = r.height();
+  }
+  if (n > 0) {
+    pointer[n - 1] = n - 1;
+    height[n - 1] = std::numeric_limits<double>::infinity();
+  }
+  absl::StatusOr<PlaceTree> tree =
+      PlaceTree::FromArrays(d, std::move(anchors), std::move(pointer), std::move(height));
+  if (!tree.ok()) return absl::InvalidArgumentError(absl::StrCat("nodes: ", tree.status().message()));
+  memory.tree_ = *std::move(tree);
+
+  // Derived state, bottom-up; stored models are kept, never retrained.
+  memory.leaf_samples_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    LearnedPlace& p = memory.places_[i];
+    std::vector<int> all(p.frame_count());
+    for (int f = 0; f < p.frame_count(); ++f) all[f] = f;
+    p.mean = MeanOfFrames(p.descriptors, d, all);
+    for (LearnedSubplace& s : p.subplaces) s.mean = MeanOfFrames(p.descriptors, d, s.frames);
+    memory.leaf_samples_[i] = memory.LeafSample(i);
+    memory.index_.Add(p.mean);
+  }
+  memory.nodes_.assign(memory.tree_.internal_count(), InternalNode{});
+  for (int key : memory.tree_.BottomUpOrder()) {
+    memory.nodes_[key].sample = memory.DeriveInternal(key);
+    TOPOS_ASSIGN_OR_RETURN(memory.nodes_[key].model,
+                           SvmFromProto(state.nodes(key).model(), frame_counts,
+                                        absl::StrCat("nodes[", key, "].model")));
+  }
+  return memory;
+}
+
+}  // namespace topos
