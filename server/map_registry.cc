@@ -1,0 +1,114 @@
+#include "server/map_registry.h"
+
+#include <utility>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "core/status_macros.h"
+#include "google/protobuf/util/time_util.h"
+#include "server/field_status.h"
+#include "server/map_settings.h"
+
+namespace topos::server {
+
+bool IsValidMapId(const std::string& map_id) {
+  if (map_id.empty() || map_id.size() > 63 || map_id[0] < 'a' || map_id[0] > 'z') return false;
+  for (char c : map_id) {
+    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-')) return false;
+  }
+  return true;
+}
+
+absl::StatusOr<std::string> ParseMapName(const std::string& name, const std::string& field) {
+  const std::string prefix = "maps/";
+  if (name.rfind(prefix, 0) != 0 || !IsValidMapId(name.substr(prefix.size()))) {
+    return InvalidField(field, absl::StrCat("'", name.substr(0, 80),
+                                            "' is not a map name maps/{map}, {map} matching "
+                                            "[a-z][a-z0-9-]{0,62}"));
+  }
+  return name.substr(prefix.size());
+}
+
+absl::StatusOr<std::pair<std::string, uint64_t>> ParsePlaceName(const std::string& name,
+                                                                const std::string& field) {
+  const size_t marker = name.find("/places/");
+  uint64_t place_id = 0;
+  if (marker == std::string::npos || !absl::SimpleAtoi(name.substr(marker + 8), &place_id) ||
+      place_id == 0) {
+    return InvalidField(field, absl::StrCat("'", name.substr(0, 80),
+                                            "' is not a place name maps/{map}/places/{place}"));
+  }
+  TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(name.substr(0, marker), field));
+  return std::make_pair(std::move(map_id), place_id);
+}
+
+absl::StatusOr<topos::v1::Map> MapRegistry::Create(const std::string& map_id,
+                                                   const topos::v1::Map& map,
+                                                   const std::string& request_id) {
+  if (!IsValidMapId(map_id)) {
+    return InvalidField("map_id", "must match [a-z][a-z0-9-]{0,62}");
+  }
+  if (request_id.size() > 64) return InvalidField("request_id", "must be at most 64 characters");
+  if (map.display_name().size() > 256) {
+    return InvalidField("map.display_name", "must be at most 256 bytes");
+  }
+  if (!request_id.empty()) {
+    TOPOS_ASSIGN_OR_RETURN(std::optional<std::string> earlier,
+                           store_->FindMapByRequestId(request_id));
+    if (earlier.has_value()) return store_->GetMap(*earlier);
+  }
+  TOPOS_ASSIGN_OR_RETURN(MapSettings settings, ResolveMapConfig(map.config()));
+  absl::StatusOr<std::unique_ptr<BubbleDescriptor>> extractor =
+      BubbleDescriptor::Create(settings.descriptor);
+  if (!extractor.ok()) {
+    return InvalidField("map.config", std::string(extractor.status().message()));
+  }
+  topos::v1::Map stored;
+  stored.set_name(absl::StrCat("maps/", map_id));
+  stored.set_display_name(map.display_name());
+  *stored.mutable_config() = ResolvedConfig(settings);
+  stored.set_descriptor_fingerprint((*extractor)->fingerprint());
+  *stored.mutable_create_time() = google::protobuf::util::TimeUtil::GetCurrentTime();
+  TOPOS_RETURN_IF_ERROR(store_->CreateMap(map_id, stored, request_id));
+  return stored;
+}
+
+absl::StatusOr<std::shared_ptr<MapRuntime>> MapRegistry::Get(const std::string& map_id) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (auto it = runtimes_.find(map_id); it != runtimes_.end()) return it->second;
+  }
+  std::lock_guard<std::mutex> load_lock(load_mutex_);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (auto it = runtimes_.find(map_id); it != runtimes_.end()) return it->second;
+  }
+  TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<MapRuntime> loaded,
+                         MapRuntime::Load(map_id, store_, metrics_));
+  std::shared_ptr<MapRuntime> runtime(std::move(loaded));
+  std::lock_guard<std::mutex> lock(mutex_);
+  runtimes_[map_id] = runtime;
+  return runtime;
+}
+
+absl::Status MapRegistry::Delete(const std::string& map_id) {
+  std::lock_guard<std::mutex> load_lock(load_mutex_);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (auto it = runtimes_.find(map_id); it != runtimes_.end()) {
+      if (it->second->attached_sessions() > 0) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("map ", map_id, " has robots navigating it; end their sessions first"));
+      }
+      runtimes_.erase(it);
+    }
+  }
+  return store_->DeleteMap(map_id);
+}
+
+void MapRegistry::Evict(const std::string& map_id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  runtimes_.erase(map_id);
+}
+
+}  // namespace topos::server

@@ -1,0 +1,70 @@
+// MapRegistry: the server's maps — creates and deletes them in the store and
+// keeps one live MapRuntime per map, loaded on first use.
+//
+// Ownership: borrows the store and metrics (they outlive it); hands out
+// shared_ptr<MapRuntime> so a stream keeps its runtime alive even if the
+// registry drops it. Thread-safe. Loading may read the whole map: call from
+// worker threads, never from gRPC reactor callbacks.
+#ifndef TOPOS_SERVER_MAP_REGISTRY_H_
+#define TOPOS_SERVER_MAP_REGISTRY_H_
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "server/map_runtime.h"
+#include "server/metrics.h"
+#include "storage/map_store.h"
+#include "topos/v1/map.pb.h"
+
+namespace topos::server {
+
+class MapRegistry {
+ public:
+  MapRegistry(storage::MapStore* store, ServerMetrics* metrics)
+      : store_(store), metrics_(metrics) {}
+
+  storage::MapStore& store() const { return *store_; }
+
+  // Validates and stores a new map (see CreateMapRequest): resolves the
+  // config, computes the fingerprint, remembers request_id. A retried
+  // request_id returns the map it created. INVALID_ARGUMENT naming the
+  // field, ALREADY_EXISTS.
+  absl::StatusOr<topos::v1::Map> Create(const std::string& map_id, const topos::v1::Map& map,
+                                        const std::string& request_id);
+
+  // The live runtime of `map_id`, loading it if needed. NOT_FOUND,
+  // DATA_LOSS, FAILED_PRECONDITION (fingerprint mismatch).
+  absl::StatusOr<std::shared_ptr<MapRuntime>> Get(const std::string& map_id);
+
+  // Deletes the map and its records. FAILED_PRECONDITION while a session is
+  // attached to it; NOT_FOUND.
+  absl::Status Delete(const std::string& map_id);
+
+  // Forgets a cached runtime (after an import failed to load, for instance).
+  void Evict(const std::string& map_id);
+
+ private:
+  storage::MapStore* const store_;
+  ServerMetrics* const metrics_;
+  std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<MapRuntime>> runtimes_;  // guarded by mutex_
+  // Serialises loads so two first users of a map load it once.
+  std::mutex load_mutex_;
+};
+
+// True for `[a-z][a-z0-9-]{0,62}`.
+bool IsValidMapId(const std::string& map_id);
+
+// The {map} of `maps/{map}`, or INVALID_ARGUMENT naming `field`.
+absl::StatusOr<std::string> ParseMapName(const std::string& name, const std::string& field);
+
+// The {map} and {place} of `maps/{map}/places/{place}`.
+absl::StatusOr<std::pair<std::string, uint64_t>> ParsePlaceName(const std::string& name,
+                                                                const std::string& field);
+
+}  // namespace topos::server
+
+#endif  // TOPOS_SERVER_MAP_REGISTRY_H_

@@ -1,0 +1,373 @@
+#include "server/map_runtime.h"
+
+#include <algorithm>
+#include <chrono>
+#include <numeric>
+#include <utility>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/status_macros.h"
+#include "core/subplaces.h"
+#include "google/protobuf/util/time_util.h"
+#include "topos/v1/memory_state.pb.h"
+
+namespace topos::server {
+namespace {
+
+using storage::MapWriteBatch;
+using storage::RecordWrite;
+using topos::v1::RECORD_KIND_EVENT;
+using topos::v1::RECORD_KIND_PLACE;
+using topos::v1::RECORD_KIND_SESSION;
+using topos::v1::RECORD_KIND_TREE;
+
+constexpr char kHeaderKey[] = "header";
+constexpr char kNodePrefix[] = "node/";
+
+std::string PlaceKey(uint64_t id) { return absl::StrFormat("%016x", id); }
+std::string NodeKey(int key) { return absl::StrFormat("node/%08x", key); }
+std::string EventKey(uint64_t id) { return absl::StrFormat("%016x", id); }
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+template <typename Proto>
+absl::StatusOr<Proto> ParseStored(const std::string& bytes, const std::string& what) {
+  Proto proto;
+  if (!proto.ParseFromString(bytes)) {
+    return absl::DataLossError(absl::StrCat("stored ", what, " does not parse"));
+  }
+  return proto;
+}
+
+}  // namespace
+
+MapRuntime::MapRuntime(std::string map_id, storage::MapStore* store, ServerMetrics* metrics)
+    : map_id_(std::move(map_id)),
+      name_(absl::StrCat("maps/", map_id_)),
+      store_(store),
+      metrics_(metrics) {}
+
+absl::StatusOr<std::unique_ptr<MapRuntime>> MapRuntime::Load(const std::string& map_id,
+                                                             storage::MapStore* store,
+                                                             ServerMetrics* metrics) {
+  auto runtime = std::unique_ptr<MapRuntime>(new MapRuntime(map_id, store, metrics));
+  TOPOS_ASSIGN_OR_RETURN(runtime->map_, store->GetMap(map_id));
+  absl::StatusOr<MapSettings> settings = ResolveMapConfig(runtime->map_.config());
+  if (!settings.ok()) {
+    return absl::DataLossError(absl::StrCat("stored config of map ", map_id,
+                                            " is invalid: ", settings.status().message()));
+  }
+  runtime->settings_ = *std::move(settings);
+  TOPOS_ASSIGN_OR_RETURN(runtime->extractor_,
+                         BubbleDescriptor::Create(runtime->settings_.descriptor));
+  if (runtime->extractor_->fingerprint() != runtime->map_.descriptor_fingerprint()) {
+    // The descriptor code or filter bank changed since the map was made: its
+    // places are not comparable with what this build computes.
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "map %s was built with descriptor fingerprint %016x; this build computes %016x", map_id,
+        runtime->map_.descriptor_fingerprint(), runtime->extractor_->fingerprint()));
+  }
+  std::unique_lock<std::shared_mutex> lock(runtime->mutex_);
+  TOPOS_RETURN_IF_ERROR(runtime->ReloadLocked());
+  return runtime;
+}
+
+absl::Status MapRuntime::ReloadLocked() {
+  TOPOS_ASSIGN_OR_RETURN(map_, store_->GetMap(map_id_));
+  TOPOS_ASSIGN_OR_RETURN(std::optional<std::string> header,
+                         store_->GetRecord(map_id_, RECORD_KIND_TREE, kHeaderKey));
+  if (!header.has_value()) {
+    TOPOS_ASSIGN_OR_RETURN(PlaceMemory memory, PlaceMemory::Create(settings_.memory));
+    memory_.emplace(std::move(memory));
+  } else {
+    TOPOS_ASSIGN_OR_RETURN(topos::v1::MemoryState state,
+                           ParseStored<topos::v1::MemoryState>(*header, "memory header"));
+    TOPOS_ASSIGN_OR_RETURN(std::vector<storage::StoredRecord> places,
+                           store_->ListRecords(map_id_, RECORD_KIND_PLACE, "", 0));
+    for (const storage::StoredRecord& record : places) {
+      TOPOS_ASSIGN_OR_RETURN(*state.add_places(), ParseStored<topos::v1::LearnedPlaceRecord>(
+                                                      record.value, "place " + record.key));
+    }
+    std::sort(state.mutable_places()->begin(), state.mutable_places()->end(),
+              [](const auto& a, const auto& b) { return a.leaf_index() < b.leaf_index(); });
+    TOPOS_ASSIGN_OR_RETURN(std::vector<storage::StoredRecord> nodes,
+                           store_->ListRecords(map_id_, RECORD_KIND_TREE, kNodePrefix, 0));
+    for (const storage::StoredRecord& record : nodes) {
+      if (record.key.rfind(kNodePrefix, 0) != 0) continue;
+      TOPOS_ASSIGN_OR_RETURN(*state.add_nodes(), ParseStored<topos::v1::TreeNodeRecord>(
+                                                     record.value, "tree " + record.key));
+    }
+    absl::StatusOr<PlaceMemory> memory = PlaceMemory::FromProto(state);
+    if (!memory.ok()) {
+      return absl::DataLossError(absl::StrCat("stored memory of map ", map_id_,
+                                              " is inconsistent: ", memory.status().message()));
+    }
+    memory_.emplace(*std::move(memory));
+  }
+
+  recognition_counts_.clear();
+  learn_times_.clear();
+  next_event_id_ = 1;
+  TOPOS_ASSIGN_OR_RETURN(std::vector<storage::StoredRecord> events,
+                         store_->ListRecords(map_id_, RECORD_KIND_EVENT, "", 0));
+  for (const storage::StoredRecord& record : events) {
+    TOPOS_ASSIGN_OR_RETURN(
+        topos::v1::NavigateEvent event,
+        ParseStored<topos::v1::NavigateEvent>(record.value, "event " + record.key));
+    uint64_t id = 0;
+    if (absl::SimpleHexAtoi(record.key, &id)) next_event_id_ = std::max(next_event_id_, id + 1);
+    const std::string& place = event.has_place_learned() ? event.place_learned().place()
+                                                         : event.place_recognized().place();
+    uint64_t place_id = 0;
+    const size_t slash = place.rfind('/');
+    if (slash == std::string::npos || !absl::SimpleAtoi(place.substr(slash + 1), &place_id))
+      continue;
+    if (event.has_place_learned()) learn_times_[place_id] = event.event_time();
+    if (event.has_place_recognized()) ++recognition_counts_[place_id];
+  }
+  return absl::OkStatus();
+}
+
+topos::v1::Map MapRuntime::map() const {
+  std::shared_lock<std::shared_mutex> lock(mutex_);
+  return map_;
+}
+
+absl::Status MapRuntime::WriteLocked(MapWriteBatch* batch, int64_t new_frames) {
+  topos::v1::Map updated = map_;
+  updated.set_place_count(memory_->size());
+  updated.set_frame_count(map_.frame_count() + new_frames);
+  batch->map_id = map_id_;
+  batch->map = updated;
+  const auto start = std::chrono::steady_clock::now();
+  absl::Status status = store_->Write(*batch);
+  const double seconds = SecondsSince(start);
+  metrics_->ObserveDbWrite(seconds);
+  metrics_->ObserveStage(Stage::kPersist, seconds);
+  if (!status.ok()) {
+    metrics_->CountDbWriteError();
+    return status;
+  }
+  map_ = std::move(updated);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
+    const DetectedPlace& place, const std::string& robot_id,
+    const topos::v1::SessionRecord& session, int64_t new_frames) {
+  std::unique_lock<std::shared_mutex> lock(mutex_);
+  const int size_before = memory_->size();
+  const auto start = std::chrono::steady_clock::now();
+  TOPOS_ASSIGN_OR_RETURN(Decision decision, memory_->Observe(place, robot_id));
+  metrics_->ObserveStage(Stage::kMemory, SecondsSince(start));
+
+  CommittedDecision committed;
+  topos::v1::NavigateEvent& event = committed.event;
+  event.set_map(name_);
+  event.set_robot_id(robot_id);
+  *event.mutable_event_time() = google::protobuf::util::TimeUtil::GetCurrentTime();
+  const bool learned = decision.kind == DecisionKind::kLearned;
+  if (learned) {
+    auto* e = event.mutable_place_learned();
+    e->set_place(PlaceName(decision.place_id));
+    e->set_subplace_index(0);
+    e->set_score(decision.score);
+  } else {
+    auto* e = event.mutable_place_recognized();
+    e->set_place(PlaceName(decision.place_id));
+    e->set_subplace_index(decision.subplace);
+    e->set_score(decision.score);
+  }
+
+  MapWriteBatch batch;
+  absl::Status build = [&]() -> absl::Status {
+    for (uint64_t id : decision.changed_places) {
+      TOPOS_ASSIGN_OR_RETURN(topos::v1::LearnedPlaceRecord record, memory_->PlaceRecord(id));
+      batch.writes.push_back({RECORD_KIND_PLACE, PlaceKey(id), record.SerializeAsString()});
+    }
+    for (int key : decision.changed_nodes) {
+      TOPOS_ASSIGN_OR_RETURN(topos::v1::TreeNodeRecord record, memory_->NodeRecord(key));
+      batch.writes.push_back({RECORD_KIND_TREE, NodeKey(key), record.SerializeAsString()});
+    }
+    if (memory_->size() != size_before || size_before == 0) {
+      // The header (next id, frozen scale) only changes when a place is
+      // learned. TODO(memory): a header-only accessor would avoid
+      // serialising the whole memory here.
+      topos::v1::MemoryState header = memory_->ToProto();
+      header.clear_places();
+      header.clear_nodes();
+      batch.writes.push_back({RECORD_KIND_TREE, kHeaderKey, header.SerializeAsString()});
+    }
+    batch.writes.push_back(
+        {RECORD_KIND_SESSION, session.session_id(), session.SerializeAsString()});
+    batch.writes.push_back(
+        {RECORD_KIND_EVENT, EventKey(next_event_id_), event.SerializeAsString()});
+    return absl::OkStatus();
+  }();
+  batch.sync = true;
+  absl::Status written = build.ok() ? WriteLocked(&batch, new_frames) : build;
+  if (!written.ok()) {
+    // The memory already holds the decision; put it back to what is stored.
+    absl::Status reloaded = ReloadLocked();
+    if (!reloaded.ok()) return reloaded;
+    return written;
+  }
+  ++next_event_id_;
+  if (learned) {
+    learn_times_[decision.place_id] = event.event_time();
+    metrics_->CountPlaceLearned();
+  } else {
+    ++recognition_counts_[decision.place_id];
+  }
+  metrics_->CountRecognition(!learned);
+  committed.decision = std::move(decision);
+  return committed;
+}
+
+absl::Status MapRuntime::CommitSession(const topos::v1::SessionRecord& session, int64_t new_frames,
+                                       bool sync) {
+  std::unique_lock<std::shared_mutex> lock(mutex_);
+  MapWriteBatch batch;
+  batch.sync = sync;
+  batch.writes.push_back({RECORD_KIND_SESSION, session.session_id(), session.SerializeAsString()});
+  return WriteLocked(&batch, new_frames);
+}
+
+absl::StatusOr<std::optional<topos::v1::SessionRecord>> MapRuntime::LoadSession(
+    const std::string& session_id) const {
+  TOPOS_ASSIGN_OR_RETURN(std::optional<std::string> bytes,
+                         store_->GetRecord(map_id_, RECORD_KIND_SESSION, session_id));
+  if (!bytes.has_value()) return std::optional<topos::v1::SessionRecord>();
+  TOPOS_ASSIGN_OR_RETURN(topos::v1::SessionRecord record,
+                         ParseStored<topos::v1::SessionRecord>(*bytes, "session " + session_id));
+  return std::optional<topos::v1::SessionRecord>(std::move(record));
+}
+
+absl::StatusOr<Recognition> MapRuntime::Recognize(const DetectedPlace& place) const {
+  std::shared_lock<std::shared_mutex> lock(mutex_);
+  return memory_->Recognize(place);
+}
+
+std::string MapRuntime::PlaceName(uint64_t place_id) const {
+  return absl::StrCat(name_, "/places/", place_id);
+}
+
+topos::v1::Place MapRuntime::ToPlace(const LearnedPlace& place, topos::v1::PlaceView view) const {
+  const bool full = view == topos::v1::PLACE_VIEW_FULL;
+  topos::v1::Place out;
+  out.set_name(PlaceName(place.id));
+  out.set_member_count(place.frame_count());
+  if (auto it = recognition_counts_.find(place.id); it != recognition_counts_.end()) {
+    out.set_recognition_count(it->second);
+  }
+  for (size_t i = 0; i < place.subplaces.size(); ++i) {
+    auto* subplace = out.add_subplaces();
+    subplace->set_index(static_cast<int>(i));
+    subplace->set_member_count(static_cast<int64_t>(place.subplaces[i].frames.size()));
+    if (full)
+      subplace->mutable_mean()->Add(place.subplaces[i].mean.begin(), place.subplaces[i].mean.end());
+  }
+  if (full) out.mutable_mean()->Add(place.mean.begin(), place.mean.end());
+  std::vector<std::string> robots = place.sources;
+  std::sort(robots.begin(), robots.end());
+  robots.erase(std::unique(robots.begin(), robots.end()), robots.end());
+  for (std::string& robot : robots) out.add_contributing_robots(std::move(robot));
+  if (auto it = learn_times_.find(place.id); it != learn_times_.end()) {
+    *out.mutable_create_time() = it->second;
+  }
+  if (full) {
+    for (uint64_t frame_id : place.frame_ids) out.add_members()->set_sequence_number(frame_id);
+  }
+  return out;
+}
+
+absl::StatusOr<topos::v1::Place> MapRuntime::GetPlace(uint64_t place_id,
+                                                      topos::v1::PlaceView view) const {
+  std::shared_lock<std::shared_mutex> lock(mutex_);
+  const LearnedPlace* place = memory_->place(place_id);
+  if (place == nullptr) {
+    return absl::NotFoundError(absl::StrCat("place ", PlaceName(place_id), " not found"));
+  }
+  return ToPlace(*place, view);
+}
+
+std::vector<topos::v1::Place> MapRuntime::ListPlaces(uint64_t after_id, int limit,
+                                                     topos::v1::PlaceView view) const {
+  std::shared_lock<std::shared_mutex> lock(mutex_);
+  std::vector<const LearnedPlace*> places;
+  for (const LearnedPlace& place : memory_->places()) {
+    if (place.id > after_id) places.push_back(&place);
+  }
+  std::sort(places.begin(), places.end(), [](auto* a, auto* b) { return a->id < b->id; });
+  std::vector<topos::v1::Place> out;
+  for (const LearnedPlace* place : places) {
+    if (static_cast<int>(out.size()) >= limit) break;
+    out.push_back(ToPlace(*place, view));
+  }
+  return out;
+}
+
+absl::StatusOr<topos::v1::MapArchive> MapRuntime::Export() const {
+  // The shared lock keeps writers out, so the store's snapshot and the
+  // memory agree.
+  std::shared_lock<std::shared_mutex> lock(mutex_);
+  return store_->ExportMap(map_id_);
+}
+
+bool MapRuntime::AttachSession(const std::string& session_id) {
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  return attached_.insert(session_id).second;
+}
+
+void MapRuntime::DetachSession(const std::string& session_id) {
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  attached_.erase(session_id);
+}
+
+int MapRuntime::attached_sessions() const {
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  return static_cast<int>(attached_.size());
+}
+
+int MapRuntime::AddWatcher(std::function<void(const topos::v1::NavigateEvent&)> watcher) {
+  std::lock_guard<std::mutex> lock(watchers_mutex_);
+  const int id = next_watcher_id_++;
+  watchers_.emplace(id, std::move(watcher));
+  return id;
+}
+
+void MapRuntime::RemoveWatcher(int id) {
+  std::lock_guard<std::mutex> lock(watchers_mutex_);
+  watchers_.erase(id);
+}
+
+void MapRuntime::Publish(const topos::v1::NavigateEvent& event) const {
+  std::lock_guard<std::mutex> lock(watchers_mutex_);
+  for (const auto& [id, watcher] : watchers_) watcher(event);
+}
+
+absl::StatusOr<DetectedPlace> PlaceFromDescriptors(std::vector<uint64_t> frame_ids,
+                                                   std::vector<std::vector<float>> descriptors,
+                                                   int max_outlier_cluster_size) {
+  if (descriptors.empty()) return absl::InvalidArgumentError("frames: at least one is required");
+  SlinkHierarchy hierarchy;
+  for (size_t i = 0; i < descriptors.size(); ++i) {
+    InsertDescriptor(std::span<const std::vector<float>>(descriptors.data(), i), descriptors[i],
+                     &hierarchy);
+  }
+  DetectedPlace place;
+  TOPOS_ASSIGN_OR_RETURN(place.subplaces,
+                         ComputeSubplaces(hierarchy, descriptors, max_outlier_cluster_size));
+  std::vector<int> all(descriptors.size());
+  std::iota(all.begin(), all.end(), 0);
+  place.mean = MeanDescriptor(descriptors, all);
+  place.frame_ids = std::move(frame_ids);
+  place.descriptors = std::move(descriptors);
+  return place;
+}
+
+}  // namespace topos::server

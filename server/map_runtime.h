@@ -1,0 +1,160 @@
+// MapRuntime: one map, live — its descriptor extractor, its PlaceMemory and
+// the bridge from memory decisions to durable records.
+//
+// Single writer per map: every change of the memory (Observe) and every
+// write of the map's records happens under the runtime's exclusive lock, and
+// the decision, the changed place/tree records, the session state, the event
+// and the updated Map go to the store in ONE synced WriteBatch before the
+// caller sends any event about it. So two robots detecting the same place at
+// once are serialised, and the second is recognised against the place the
+// first learned. Readers (Recognize, GetPlace, ListPlaces, Export) take the
+// shared lock and see a consistent memory.
+//
+// Records (storage/map_store.h): RECORD_KIND_PLACE key = 16 hex digits of
+// the place id -> topos.v1.LearnedPlaceRecord; RECORD_KIND_TREE key "header"
+// -> topos.v1.MemoryState without places and nodes, key "node/" + 8 hex
+// digits -> topos.v1.TreeNodeRecord; RECORD_KIND_SESSION key = session id ->
+// topos.v1.SessionRecord; RECORD_KIND_EVENT key = 16 hex digits of a per-map
+// counter -> topos.v1.NavigateEvent (place learned / recognised).
+//
+// Ownership: owned by the MapRegistry; borrows the store and metrics, which
+// outlive it. Thread-safe.
+#ifndef TOPOS_SERVER_MAP_RUNTIME_H_
+#define TOPOS_SERVER_MAP_RUNTIME_H_
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/bubble_descriptor.h"
+#include "core/detected_place.h"
+#include "core/place_memory.h"
+#include "server/map_settings.h"
+#include "server/metrics.h"
+#include "storage/map_store.h"
+#include "topos/v1/map.pb.h"
+#include "topos/v1/map_archive.pb.h"
+#include "topos/v1/navigate.pb.h"
+#include "topos/v1/place.pb.h"
+#include "topos/v1/session.pb.h"
+
+namespace topos::server {
+
+// What the memory decided about one detected place, as committed.
+struct CommittedDecision {
+  Decision decision;
+  // The PlaceLearned or PlaceRecognized event (map and robot set).
+  topos::v1::NavigateEvent event;
+};
+
+class MapRuntime {
+ public:
+  // Loads map `map_id` and its memory from `store`. NOT_FOUND, DATA_LOSS
+  // (corrupt or inconsistent records), INVALID_ARGUMENT (a stored config
+  // this build cannot use).
+  static absl::StatusOr<std::unique_ptr<MapRuntime>> Load(const std::string& map_id,
+                                                          storage::MapStore* store,
+                                                          ServerMetrics* metrics);
+
+  const std::string& map_id() const { return map_id_; }
+  // `maps/{map}`.
+  const std::string& name() const { return name_; }
+  const MapSettings& settings() const { return settings_; }
+  const BubbleDescriptor& extractor() const { return *extractor_; }
+  // The Map resource with current counts.
+  topos::v1::Map map() const;
+
+  // Recognise-or-learn `place` for `robot_id`, then commit the changed
+  // records, `session` (the robot's session state after the frame that
+  // closed the place) and the event in one synced batch. On a write error
+  // the memory is reloaded from the store (so it never runs ahead of disk)
+  // and the error returned: UNAVAILABLE / RESOURCE_EXHAUSTED / DATA_LOSS.
+  absl::StatusOr<CommittedDecision> ObserveAndCommit(const DetectedPlace& place,
+                                                     const std::string& robot_id,
+                                                     const topos::v1::SessionRecord& session,
+                                                     int64_t new_frames);
+
+  // Stores a session's state (and the map's frame count) in one batch.
+  absl::Status CommitSession(const topos::v1::SessionRecord& session, int64_t new_frames,
+                             bool sync);
+
+  // The stored session `session_id`, if any.
+  absl::StatusOr<std::optional<topos::v1::SessionRecord>> LoadSession(
+      const std::string& session_id) const;
+
+  // Query only.
+  absl::StatusOr<Recognition> Recognize(const DetectedPlace& place) const;
+
+  // NOT_FOUND for an unknown id.
+  absl::StatusOr<topos::v1::Place> GetPlace(uint64_t place_id, topos::v1::PlaceView view) const;
+  // Up to `limit` places with id > after_id, in id order.
+  std::vector<topos::v1::Place> ListPlaces(uint64_t after_id, int limit,
+                                           topos::v1::PlaceView view) const;
+  // `maps/{map}/places/{id}`.
+  std::string PlaceName(uint64_t place_id) const;
+
+  // Every record of the map, consistent with the memory.
+  absl::StatusOr<topos::v1::MapArchive> Export() const;
+
+  // Marks a session as attached to a stream; false if it already is.
+  bool AttachSession(const std::string& session_id);
+  void DetachSession(const std::string& session_id);
+  int attached_sessions() const;
+
+  // Watchers receive every published event, on the publishing thread; they
+  // must not block. Returns an id for RemoveWatcher.
+  int AddWatcher(std::function<void(const topos::v1::NavigateEvent&)> watcher);
+  void RemoveWatcher(int id);
+  void Publish(const topos::v1::NavigateEvent& event) const;
+
+ private:
+  MapRuntime(std::string map_id, storage::MapStore* store, ServerMetrics* metrics);
+
+  // Rebuilds memory_, counters and stats from the store. Exclusive lock held
+  // (or construction).
+  absl::Status ReloadLocked();
+  topos::v1::Place ToPlace(const LearnedPlace& place, topos::v1::PlaceView view) const;
+  // Writes `batch` with the map record refreshed; times it.
+  absl::Status WriteLocked(storage::MapWriteBatch* batch, int64_t new_frames);
+
+  const std::string map_id_;
+  const std::string name_;
+  storage::MapStore* const store_;
+  ServerMetrics* const metrics_;
+
+  mutable std::shared_mutex mutex_;
+  topos::v1::Map map_;                           // guarded by mutex_
+  MapSettings settings_;                         // fixed after Load
+  std::unique_ptr<BubbleDescriptor> extractor_;  // fixed after Load
+  std::optional<PlaceMemory> memory_;            // guarded by mutex_
+  uint64_t next_event_id_ = 1;                   // guarded by mutex_
+  // Per place id: recognitions and learn time, from the event log.
+  std::map<uint64_t, int64_t> recognition_counts_;               // guarded by mutex_
+  std::map<uint64_t, google::protobuf::Timestamp> learn_times_;  // guarded by mutex_
+
+  mutable std::mutex sessions_mutex_;
+  std::set<std::string> attached_;  // guarded by sessions_mutex_
+
+  mutable std::mutex watchers_mutex_;
+  int next_watcher_id_ = 1;                                                       // guarded
+  std::map<int, std::function<void(const topos::v1::NavigateEvent&)>> watchers_;  // guarded
+};
+
+// A DetectedPlace built from descriptors alone (Recognize): mean, and
+// subplaces cut exactly as the detector cuts them.
+absl::StatusOr<DetectedPlace> PlaceFromDescriptors(std::vector<uint64_t> frame_ids,
+                                                   std::vector<std::vector<float>> descriptors,
+                                                   int max_outlier_cluster_size);
+
+}  // namespace topos::server
+
+#endif  // TOPOS_SERVER_MAP_RUNTIME_H_

@@ -1,0 +1,152 @@
+#include "server/map_settings.h"
+
+#include <string>
+
+#include "server/field_status.h"
+
+namespace topos::server {
+namespace {
+
+using topos::v1::IlluminationMethod;
+
+absl::StatusOr<topos::IlluminationMethod> FromProto(topos::v1::IlluminationMethod method) {
+  switch (method) {
+    case topos::v1::ILLUMINATION_METHOD_UNSPECIFIED:
+    case topos::v1::ILLUMINATION_METHOD_ADAPTIVE_GAMMA:
+      return topos::IlluminationMethod::kAdaptiveGamma;
+    case topos::v1::ILLUMINATION_METHOD_NONE:
+      return topos::IlluminationMethod::kNone;
+    case topos::v1::ILLUMINATION_METHOD_HISTOGRAM_EQUALIZATION:
+      return topos::IlluminationMethod::kHistogramEqualization;
+    case topos::v1::ILLUMINATION_METHOD_GAMMA_DCT:
+      return topos::IlluminationMethod::kGammaDct;
+    case topos::v1::ILLUMINATION_METHOD_CAMERA_MODEL:
+      return topos::IlluminationMethod::kCameraModel;
+    case topos::v1::ILLUMINATION_METHOD_WIENER:
+      return topos::IlluminationMethod::kWiener;
+    default:
+      return InvalidField("map.config.illumination.method", "unknown illumination method");
+  }
+}
+
+topos::v1::IlluminationMethod ToProto(topos::IlluminationMethod method) {
+  switch (method) {
+    case topos::IlluminationMethod::kNone:
+      return topos::v1::ILLUMINATION_METHOD_NONE;
+    case topos::IlluminationMethod::kHistogramEqualization:
+      return topos::v1::ILLUMINATION_METHOD_HISTOGRAM_EQUALIZATION;
+    case topos::IlluminationMethod::kGammaDct:
+      return topos::v1::ILLUMINATION_METHOD_GAMMA_DCT;
+    case topos::IlluminationMethod::kCameraModel:
+      return topos::v1::ILLUMINATION_METHOD_CAMERA_MODEL;
+    case topos::IlluminationMethod::kWiener:
+      return topos::v1::ILLUMINATION_METHOD_WIENER;
+    case topos::IlluminationMethod::kAdaptiveGamma:
+      return topos::v1::ILLUMINATION_METHOD_ADAPTIVE_GAMMA;
+  }
+  return topos::v1::ILLUMINATION_METHOD_UNSPECIFIED;
+}
+
+// Core Validate() messages name the core field; prefix the config section so
+// the client sees where to look.
+absl::Status Section(const absl::Status& status, const std::string& section) {
+  if (status.ok()) return status;
+  return InvalidField(section, std::string(status.message()));
+}
+
+}  // namespace
+
+absl::StatusOr<MapSettings> ResolveMapConfig(const topos::v1::MapConfig& config) {
+  MapSettings settings;
+  const topos::v1::IlluminationConfig& ill = config.illumination();
+  absl::StatusOr<topos::IlluminationMethod> method = FromProto(ill.method());
+  if (!method.ok()) return method.status();
+  IlluminationOptions& io = settings.descriptor.illumination;
+  io.method = *method;
+  if (ill.has_gdct_gamma()) io.gdct_gamma = ill.gdct_gamma();
+  if (ill.has_gdct_low_frequencies()) io.gdct_low_frequencies = ill.gdct_low_frequencies();
+  if (ill.has_gdct_low_frequency_scale()) {
+    io.gdct_low_frequency_scale = ill.gdct_low_frequency_scale();
+  }
+  if (ill.has_gdct_mean()) io.gdct_mean = ill.gdct_mean();
+  if (ill.has_camera_alpha()) io.camera_alpha = ill.camera_alpha();
+  if (ill.has_wiener_zeta()) io.wiener_zeta = ill.wiener_zeta();
+  if (ill.has_ag_gamma0()) io.ag_gamma0 = ill.ag_gamma0();
+  if (ill.has_ag_delta_gamma()) io.ag_delta_gamma = ill.ag_delta_gamma();
+  if (ill.has_ag_neighbourhood_radius()) {
+    io.ag_neighbourhood_radius = ill.ag_neighbourhood_radius();
+  }
+
+  const topos::v1::CameraGeometry& camera = config.camera();
+  if (camera.has_focal_length_pixels()) {
+    settings.descriptor.focal_length_px = camera.focal_length_pixels();
+  }
+  if (camera.has_reference_width()) settings.descriptor.reference_width = camera.reference_width();
+  if (camera.has_working_width()) settings.descriptor.working_width = camera.working_width();
+  if (absl::Status s = settings.descriptor.Validate(); !s.ok()) {
+    return Section(s, "map.config.illumination/camera");
+  }
+
+  const topos::v1::DetectorConfig& det = config.detector();
+  PlaceDetectorOptions& d = settings.detector;
+  if (det.has_min_window_length()) d.min_window_length = det.min_window_length();
+  if (det.has_window_close_length()) d.window_close_length = det.window_close_length();
+  if (det.has_min_place_frames()) d.min_place_frames = det.min_place_frames();
+  if (det.has_intensity_coherency_threshold()) {
+    d.intensity_coherency_threshold = det.intensity_coherency_threshold();
+  }
+  if (det.has_hue_coherency_threshold()) d.hue_coherency_threshold = det.hue_coherency_threshold();
+  if (det.has_min_value_mean()) d.min_value_mean = det.min_value_mean();
+  if (det.has_min_value_variance()) d.min_value_variance = det.min_value_variance();
+  const topos::v1::MemoryConfig& mem = config.memory();
+  if (mem.has_min_subplace_size()) d.max_outlier_cluster_size = mem.min_subplace_size();
+  if (absl::Status s = d.Validate(); !s.ok()) return Section(s, "map.config.detector");
+
+  PlaceMemoryOptions& m = settings.memory;
+  if (mem.has_recognition_threshold()) m.recognition_threshold = mem.recognition_threshold();
+  if (mem.has_min_places_before_recognition()) {
+    m.min_places_for_recognition = mem.min_places_before_recognition();
+  }
+  if (mem.has_svm_nu()) m.svm.nu = mem.svm_nu();
+  if (mem.has_svm_gamma()) m.svm.gamma = mem.svm_gamma();
+  if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
+  return settings;
+}
+
+topos::v1::MapConfig ResolvedConfig(const MapSettings& settings) {
+  topos::v1::MapConfig config;
+  const IlluminationOptions& io = settings.descriptor.illumination;
+  topos::v1::IlluminationConfig* ill = config.mutable_illumination();
+  ill->set_method(ToProto(io.method));
+  ill->set_gdct_gamma(io.gdct_gamma);
+  ill->set_gdct_low_frequencies(io.gdct_low_frequencies);
+  ill->set_gdct_low_frequency_scale(io.gdct_low_frequency_scale);
+  ill->set_gdct_mean(io.gdct_mean);
+  ill->set_camera_alpha(io.camera_alpha);
+  ill->set_wiener_zeta(io.wiener_zeta);
+  ill->set_ag_gamma0(io.ag_gamma0);
+  ill->set_ag_delta_gamma(io.ag_delta_gamma);
+  ill->set_ag_neighbourhood_radius(io.ag_neighbourhood_radius);
+  topos::v1::CameraGeometry* camera = config.mutable_camera();
+  camera->set_focal_length_pixels(settings.descriptor.focal_length_px);
+  camera->set_reference_width(settings.descriptor.reference_width);
+  camera->set_working_width(settings.descriptor.working_width);
+  const PlaceDetectorOptions& d = settings.detector;
+  topos::v1::DetectorConfig* det = config.mutable_detector();
+  det->set_min_window_length(d.min_window_length);
+  det->set_window_close_length(d.window_close_length);
+  det->set_min_place_frames(d.min_place_frames);
+  det->set_intensity_coherency_threshold(d.intensity_coherency_threshold);
+  det->set_hue_coherency_threshold(d.hue_coherency_threshold);
+  det->set_min_value_mean(d.min_value_mean);
+  det->set_min_value_variance(d.min_value_variance);
+  topos::v1::MemoryConfig* mem = config.mutable_memory();
+  mem->set_recognition_threshold(settings.memory.recognition_threshold);
+  mem->set_min_places_before_recognition(settings.memory.min_places_for_recognition);
+  mem->set_min_subplace_size(d.max_outlier_cluster_size);
+  mem->set_svm_nu(settings.memory.svm.nu);
+  mem->set_svm_gamma(settings.memory.svm.gamma);
+  return config;
+}
+
+}  // namespace topos::server

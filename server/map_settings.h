@@ -1,0 +1,33 @@
+// MapSettings: a map's topos.v1.MapConfig resolved into the core options it
+// stands for (descriptor, detector, memory), with the thesis defaults for
+// every unset field.
+//
+// Pure functions over value types; thread-safe.
+#ifndef TOPOS_SERVER_MAP_SETTINGS_H_
+#define TOPOS_SERVER_MAP_SETTINGS_H_
+
+#include "absl/status/statusor.h"
+#include "core/bubble_descriptor.h"
+#include "core/place_detector.h"
+#include "core/place_memory.h"
+#include "topos/v1/map.pb.h"
+
+namespace topos::server {
+
+struct MapSettings {
+  BubbleDescriptorOptions descriptor;
+  PlaceDetectorOptions detector;
+  PlaceMemoryOptions memory;
+};
+
+// Resolves and validates `config`. INVALID_ARGUMENT naming the offending
+// field under "map.config." (e.g. "map.config.detector.min_place_frames").
+absl::StatusOr<MapSettings> ResolveMapConfig(const topos::v1::MapConfig& config);
+
+// The config with every field set to the value `settings` use, so a stored
+// map says exactly how it was configured even if defaults change later.
+topos::v1::MapConfig ResolvedConfig(const MapSettings& settings);
+
+}  // namespace topos::server
+
+#endif  // TOPOS_SERVER_MAP_SETTINGS_H_

@@ -1,0 +1,112 @@
+// NavigationSession: one robot's Navigate session on one map — its place
+// detector, its position in the frame stream, and its durable record.
+//
+// Frames go through decode -> descriptor -> detector; a place the detector
+// closes goes to MapRuntime::ObserveAndCommit together with this session's
+// state, so a learned place and the detector state that produced it are
+// stored in one batch. Between places the session state is checkpointed
+// every `checkpoint_interval` frames and when the stream ends; an
+// Acknowledgement event follows each durable write. After a dropped
+// connection or a crash the session resumes from its last stored state: the
+// client resends frames above last_processed_sequence_number, and frames at
+// or below it are skipped as duplicates, so none is counted twice.
+//
+// Not thread-safe: one stream drives it from one task at a time. Attaches
+// itself to the runtime for its lifetime (a session is on one stream only).
+#ifndef TOPOS_SERVER_NAVIGATION_SESSION_H_
+#define TOPOS_SERVER_NAVIGATION_SESSION_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/place_detector.h"
+#include "server/image_decoder.h"
+#include "server/map_runtime.h"
+#include "server/metrics.h"
+#include "topos/v1/navigate.pb.h"
+#include "topos/v1/session.pb.h"
+
+namespace topos::server {
+
+struct SessionOptions {
+  // Frames between session checkpoints when no place closes; >= 1.
+  int checkpoint_interval = 16;
+};
+
+class NavigationSession {
+ public:
+  // Opens a new session (empty resume_token) or resumes one.
+  // INVALID_ARGUMENT for a bad robot id or malformed token; NOT_FOUND for an
+  // unknown session; PERMISSION_DENIED when the token's secret or robot do
+  // not match; ABORTED while the session is attached to another stream;
+  // DATA_LOSS for a corrupt stored session.
+  static absl::StatusOr<std::unique_ptr<NavigationSession>> Open(
+      std::shared_ptr<MapRuntime> runtime, const topos::v1::OpenSession& open,
+      const SessionOptions& options, ServerMetrics* metrics);
+
+  ~NavigationSession();
+  NavigationSession(const NavigationSession&) = delete;
+  NavigationSession& operator=(const NavigationSession&) = delete;
+
+  // The SessionOpened event for the client.
+  topos::v1::NavigateEvent OpenedEvent() const;
+
+  // Processes one frame, appending its events. Problems with the frame
+  // become FrameError events and OK is returned; a non-OK status (storage
+  // failure) means the session must end; its stored state is intact.
+  absl::Status ProcessFrame(const topos::v1::Frame& frame, const ImageDecoder& decoder,
+                            std::vector<topos::v1::NavigateEvent>* events);
+
+  // The stream ended. `finish_stream` (the client half-closed): the current
+  // place closes as at the end of a run; otherwise (cancelled, dropped) the
+  // detector is kept as is for a resume. Either way the state is stored.
+  absl::Status Close(bool finish_stream, std::vector<topos::v1::NavigateEvent>* events);
+
+  const std::string& robot_id() const { return record_.robot_id(); }
+  const std::string& session_id() const { return record_.session_id(); }
+  uint64_t last_processed() const { return record_.last_processed_sequence_number(); }
+  MapRuntime& runtime() const { return *runtime_; }
+
+ private:
+  NavigationSession(std::shared_ptr<MapRuntime> runtime, topos::v1::SessionRecord record,
+                    PlaceDetector detector, bool resumed, const SessionOptions& options,
+                    ServerMetrics* metrics);
+
+  // Handles a place the detector closed (events + durable commit).
+  absl::Status CommitPlace(const DetectedPlace& place,
+                           std::vector<topos::v1::NavigateEvent>* events);
+  // Stores the session state now.
+  absl::Status Checkpoint(bool sync, std::vector<topos::v1::NavigateEvent>* events);
+  topos::v1::SessionRecord SnapshotRecord() const;
+  topos::v1::NavigateEvent NewEvent() const;
+  void AddAcknowledgement(std::vector<topos::v1::NavigateEvent>* events) const;
+
+  std::shared_ptr<MapRuntime> runtime_;
+  topos::v1::SessionRecord record_;
+  PlaceDetector detector_;
+  const bool resumed_;
+  const SessionOptions options_;
+  ServerMetrics* const metrics_;
+  // Frames processed since the last stored state (also owed to the map's
+  // frame_count).
+  int64_t unsaved_frames_ = 0;
+};
+
+// Decodes and describes a frame's content (encoded image, raw pixels, or a
+// precomputed descriptor checked against the extractor's fingerprint and
+// length). INVALID_ARGUMENT / RESOURCE_EXHAUSTED naming the field under
+// `field` (e.g. "frame" or "frames[3]"). `metrics` may be null.
+absl::StatusOr<FrameFeatures> DescribeFrame(const topos::v1::Frame& frame,
+                                            const BubbleDescriptor& extractor,
+                                            const ImageDecoder& decoder, const std::string& field,
+                                            ServerMetrics* metrics);
+
+// True for `[A-Za-z0-9._-]{1,64}`.
+bool IsValidRobotId(const std::string& robot_id);
+
+}  // namespace topos::server
+
+#endif  // TOPOS_SERVER_NAVIGATION_SESSION_H_
