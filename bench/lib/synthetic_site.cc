@@ -476,6 +476,9 @@ absl::Status SiteOptions::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("eye_height_m must be in (0.05, ",
                                                    kWallHeightM - 0.05, "), got ", eye_height_m));
   }
+  if (!std::isfinite(route_offset_m)) {
+    return absl::InvalidArgumentError("route_offset_m must be finite");
+  }
   return absl::OkStatus();
 }
 
@@ -626,7 +629,7 @@ absl::StatusOr<SyntheticSite> SyntheticSite::Create(const SiteOptions& options) 
   }
   const double total = geo.route_arclength.back();
   for (int i = 0; i < options.frames; ++i) {
-    const double s = total * i / options.frames;
+    const double s = options.route_offset_m + total * i / options.frames;
     const cv::Point2d base = geo.RoutePoint(s);
     const cv::Point2d ahead = geo.RoutePoint(s + kLookAheadM) - geo.RoutePoint(s - kLookAheadM);
     const double path_heading = std::atan2(ahead.y, ahead.x);
@@ -644,6 +647,8 @@ absl::StatusOr<SyntheticSite> SyntheticSite::Create(const SiteOptions& options) 
   }
   return site;
 }
+
+double SyntheticSite::route_length_m() const { return geometry_->route_arclength.back(); }
 
 std::string SyntheticSite::PlaceAt(double x_m, double y_m) const {
   const int i = geometry_->CellIndexAt(x_m, y_m);

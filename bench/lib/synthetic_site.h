@@ -61,6 +61,9 @@ struct SiteOptions {
   double eye_height_m = 1.2;
   // The floor plan, textures and route (and the night noise) come from this.
   uint64_t seed = 1;
+  // Frame i stands route_offset_m + i * route_length / frames along the
+  // route: a revisit that does not step on the first traversal's spots.
+  double route_offset_m = 0.0;
 
   // OK, or INVALID_ARGUMENT naming the offending field.
   absl::Status Validate() const;
@@ -85,6 +88,8 @@ class SyntheticSite {
 
   const SiteOptions& options() const { return options_; }
   int frame_count() const { return static_cast<int>(labels_.size()); }
+  // Length of the closed route in metres (one loop).
+  double route_length_m() const;
   const std::vector<FrameLabel>& labels() const { return labels_; }
   // Every place label of the floor plan, rooms first, in route order.
   const std::vector<std::string>& place_names() const { return place_names_; }
