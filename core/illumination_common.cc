@@ -1,28 +1,40 @@
 // Helpers shared by the illumination methods: contrast stretch, the HSV value
 // channel, and putting a new value back under the original hue and saturation.
 #include <algorithm>
-#include <array>
 
 #include "core/illumination_internal.h"
+#include "core/illumination_simd.h"
 
 namespace topos::illumination_internal {
 
-void StretchToUnitRange(cv::Mat& image, float constant_value) {
+UnitStretch FitUnitStretch(const cv::Mat& image, float constant_value) {
   CV_Assert(image.type() == CV_32FC1);
   double lo = 0.0;
   double hi = 0.0;
   cv::minMaxLoc(image, &lo, &hi);
-  if (!(hi - lo >= kMinStretchRange)) {  // also catches NaN, which must not exist
-    image.setTo(constant_value);
-    return;
-  }
-  const float min_value = static_cast<float>(lo);
-  const float scale = static_cast<float>(1.0 / (hi - lo));
+  return UnitStretchFor(lo, hi, constant_value);
+}
+
+UnitStretch UnitStretchFor(double lowest, double highest, float constant_value) {
+  if (!(highest - lowest >= kMinStretchRange)) return UnitStretch{0.0f, constant_value};
+  const double scale = 1.0 / (highest - lowest);
+  return UnitStretch{static_cast<float>(scale), static_cast<float>(-lowest * scale)};
+}
+
+void StretchToUnitRange(cv::Mat& image, float constant_value) {
+  const UnitStretch stretch = FitUnitStretch(image, constant_value);
+  const cv::v_float32x4 scale = cv::v_setall_f32(stretch.scale);
+  const cv::v_float32x4 shift = cv::v_setall_f32(stretch.shift);
+  const cv::v_float32x4 zero = cv::v_setzero_f32(), one = cv::v_setall_f32(1.0f);
   for (int y = 0; y < image.rows; ++y) {
     float* row = image.ptr<float>(y);
-    for (int x = 0; x < image.cols; ++x) {
-      // x - min >= 0 exactly in floating point; only the top can round past 1.
-      row[x] = std::min((row[x] - min_value) * scale, 1.0f);
+    int x = 0;
+    for (; x <= image.cols - 4; x += 4) {
+      const cv::v_float32x4 v = cv::v_muladd(cv::v_load(row + x), scale, shift);
+      cv::v_store(row + x, cv::v_min(cv::v_max(v, zero), one));
+    }
+    for (; x < image.cols; ++x) {
+      row[x] = std::clamp(row[x] * stretch.scale + stretch.shift, 0.0f, 1.0f);
     }
   }
 }
@@ -33,39 +45,67 @@ cv::Mat ValueChannel(const cv::Mat& bgr) {
   for (int y = 0; y < bgr.rows; ++y) {
     const uint8_t* in = bgr.ptr<uint8_t>(y);
     uint8_t* out = value.ptr<uint8_t>(y);
-    for (int x = 0; x < bgr.cols; ++x) {
+    int x = 0;
+    for (; x <= bgr.cols - kSimdBytes; x += kSimdBytes) {
+      cv::v_uint8x16 b, g, r;
+      cv::v_load_deinterleave(in + 3 * x, b, g, r);
+      cv::v_store(out + x, cv::v_max(b, cv::v_max(g, r)));
+    }
+    for (; x < bgr.cols; ++x) {
       out[x] = std::max(in[3 * x], std::max(in[3 * x + 1], in[3 * x + 2]));
     }
   }
   return value;
 }
 
-cv::Mat ReplaceValue(const cv::Mat& bgr, const cv::Mat& value, const cv::Mat& new_value) {
-  CV_Assert(bgr.type() == CV_8UC3 && value.type() == CV_8UC1 && new_value.type() == CV_32FC1);
-  CV_Assert(bgr.size() == value.size() && bgr.size() == new_value.size());
-  // 1 / v for every 8-bit value, so the per-pixel work is multiplications.
-  // inv[0] is unused: black pixels take the branch below.
-  static const std::array<float, 256> kInverse = [] {
-    std::array<float, 256> inv{};
-    for (int v = 1; v < 256; ++v) inv[v] = 1.0f / static_cast<float>(v);
-    return inv;
-  }();
+cv::Mat ReplaceValue(const cv::Mat& bgr, const cv::Mat& value, const cv::Mat& intensity,
+                     UnitStretch stretch) {
+  CV_Assert(bgr.type() == CV_8UC3 && value.type() == CV_8UC1 && intensity.type() == CV_32FC1);
+  CV_Assert(bgr.size() == value.size() && bgr.size() == intensity.size());
+  const cv::v_float32x4 scale = cv::v_setall_f32(stretch.scale);
+  const cv::v_float32x4 shift = cv::v_setall_f32(stretch.shift);
+  const cv::v_float32x4 zero = cv::v_setzero_f32(), one = cv::v_setall_f32(1.0f);
   cv::Mat out(bgr.size(), CV_32FC3);
   for (int y = 0; y < bgr.rows; ++y) {
     const uint8_t* in = bgr.ptr<uint8_t>(y);
     const uint8_t* v = value.ptr<uint8_t>(y);
-    const float* nv = new_value.ptr<float>(y);
+    const float* intensity_row = intensity.ptr<float>(y);
     float* o = out.ptr<float>(y);
-    for (int x = 0; x < bgr.cols; ++x) {
-      if (v[x] == 0) {  // no hue to keep: grey of the new value
-        o[3 * x] = o[3 * x + 1] = o[3 * x + 2] = nv[x];
+    int x = 0;
+    for (; x <= bgr.cols - kSimdBytes; x += kSimdBytes) {
+      cv::v_uint8x16 b8, g8, r8;
+      cv::v_load_deinterleave(in + 3 * x, b8, g8, r8);
+      cv::v_float32x4 b[4], g[4], r[4], old_value[4];
+      WidenToFloat(b8, b);
+      WidenToFloat(g8, g);
+      WidenToFloat(r8, r);
+      WidenToFloat(cv::v_load(v + x), old_value);
+      for (int j = 0; j < 4; ++j) {
+        const cv::v_float32x4 new_value = cv::v_min(
+            cv::v_max(cv::v_muladd(cv::v_load(intensity_row + x + 4 * j), scale, shift), zero),
+            one);
+        // channel <= old value, so channel * new / old <= new (clamped
+        // against rounding); black pixels have no hue and become grey.
+        const cv::v_float32x4 factor = new_value / cv::v_max(old_value[j], one);
+        const cv::v_float32x4 black = old_value[j] == zero;
+        const cv::v_float32x4 ob =
+            cv::v_select(black, new_value, cv::v_min(b[j] * factor, new_value));
+        const cv::v_float32x4 og =
+            cv::v_select(black, new_value, cv::v_min(g[j] * factor, new_value));
+        const cv::v_float32x4 orr =
+            cv::v_select(black, new_value, cv::v_min(r[j] * factor, new_value));
+        cv::v_store_interleave(o + 3 * (x + 4 * j), ob, og, orr);
+      }
+    }
+    for (; x < bgr.cols; ++x) {
+      const float new_value =
+          std::clamp(intensity_row[x] * stretch.scale + stretch.shift, 0.0f, 1.0f);
+      if (v[x] == 0) {
+        o[3 * x] = o[3 * x + 1] = o[3 * x + 2] = new_value;
         continue;
       }
-      const float factor = nv[x] * kInverse[v[x]];
-      // in[c] <= v[x], so every channel stays within [0, new value].
-      o[3 * x] = std::min(in[3 * x] * factor, nv[x]);
-      o[3 * x + 1] = std::min(in[3 * x + 1] * factor, nv[x]);
-      o[3 * x + 2] = std::min(in[3 * x + 2] * factor, nv[x]);
+      const float factor = new_value / static_cast<float>(v[x]);
+      for (int c = 0; c < 3; ++c) o[3 * x + c] = std::min(in[3 * x + c] * factor, new_value);
     }
   }
   return out;

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/illumination_internal.h"
+#include "core/illumination_simd.h"
 
 namespace topos::illumination_internal {
 namespace {
@@ -32,6 +33,22 @@ std::vector<float> DctBasis(int n, int k) {
     c[u] = static_cast<float>(norm * std::cos(std::numbers::pi / n * (u + 0.5) * k));
   }
   return c;
+}
+
+// sum_x row[x] * basis[x] (or the plain sum when basis is null), with four
+// float lanes; a row is short enough that float partial sums lose nothing
+// that matters against the 1e-5 the tests ask.
+double RowDot(const float* row, const float* basis, int n) {
+  cv::v_float32x4 acc = cv::v_setzero_f32();
+  int x = 0;
+  if (basis == nullptr) {
+    for (; x <= n - 4; x += 4) acc += cv::v_load(row + x);
+  } else {
+    for (; x <= n - 4; x += 4) acc = cv::v_muladd(cv::v_load(row + x), cv::v_load(basis + x), acc);
+  }
+  double dot = cv::v_reduce_sum(acc);
+  for (; x < n; ++x) dot += basis == nullptr ? row[x] : row[x] * basis[x];
+  return dot;
 }
 
 }  // namespace
@@ -63,18 +80,11 @@ cv::Mat GammaDctIntensity(const cv::Mat& value, const IlluminationOptions& optio
     gamma_table[v] = static_cast<float>(std::pow(v / 255.0, options.gdct_gamma));
   }
   cv::Mat out(value.size(), CV_32FC1);
-  double sum = 0.0;
   for (int y = 0; y < n1; ++y) {
     const uint8_t* in = value.ptr<uint8_t>(y);
     float* o = out.ptr<float>(y);
-    float row_sum = 0.0f;
-    for (int x = 0; x < n2; ++x) {
-      o[x] = gamma_table[in[x]];
-      row_sum += o[x];
-    }
-    sum += row_sum;
+    for (int x = 0; x < n2; ++x) o[x] = gamma_table[in[x]];
   }
-  const double mean = sum / (static_cast<double>(n1) * n2);
 
   // The damped frequencies, grouped by column frequency k2.
   const std::vector<cv::Point> low = ZigZagLowFrequencies(n1, n2, options.gdct_low_frequencies);
@@ -88,17 +98,16 @@ cv::Mat GammaDctIntensity(const cv::Mat& value, const IlluminationOptions& optio
     column_basis.push_back(DctBasis(n2, k2));
   }
 
-  // P[g][u1] = sum_u2 c_k2(u2) V(u1, u2) for each group g (column frequency).
+  // P[g][u1] = sum_u2 c_k2(u2) V(u1, u2) for each group g (column
+  // frequency), and the plain row sums for the mean.
   std::vector<std::vector<double>> projection(groups, std::vector<double>(n1));
+  double sum = 0.0;
   for (int y = 0; y < n1; ++y) {
     const float* row = out.ptr<float>(y);
-    for (int g = 0; g < groups; ++g) {
-      const float* c = column_basis[g].data();
-      float dot = 0.0f;
-      for (int x = 0; x < n2; ++x) dot += c[x] * row[x];
-      projection[g][y] = dot;
-    }
+    sum += RowDot(row, nullptr, n2);
+    for (int g = 0; g < groups; ++g) projection[g][y] = RowDot(row, column_basis[g].data(), n2);
   }
+  const double mean = sum / (static_cast<double>(n1) * n2);
 
   // G[g][u1] = sum over the group's k1 of (s - 1) A(k1, k2) c_k1(u1).
   const double damping = options.gdct_low_frequency_scale - 1.0;
@@ -117,11 +126,19 @@ cv::Mat GammaDctIntensity(const cv::Mat& value, const IlluminationOptions& optio
   const float dc_shift = static_cast<float>(std::pow(options.gdct_mean, options.gdct_gamma) - mean);
   for (int y = 0; y < n1; ++y) {
     float* o = out.ptr<float>(y);
-    for (int x = 0; x < n2; ++x) o[x] += dc_shift;
+    int x = 0;
+    const cv::v_float32x4 shift = cv::v_setall_f32(dc_shift);
+    for (; x <= n2 - 4; x += 4) cv::v_store(o + x, cv::v_load(o + x) + shift);
+    for (; x < n2; ++x) o[x] += dc_shift;
     for (int g = 0; g < groups; ++g) {
       const float weight = change[g][y];
       const float* c = column_basis[g].data();
-      for (int x = 0; x < n2; ++x) o[x] += weight * c[x];
+      const cv::v_float32x4 vw = cv::v_setall_f32(weight);
+      x = 0;
+      for (; x <= n2 - 4; x += 4) {
+        cv::v_store(o + x, cv::v_muladd(vw, cv::v_load(c + x), cv::v_load(o + x)));
+      }
+      for (; x < n2; ++x) o[x] += weight * c[x];
     }
   }
   return out;
@@ -129,12 +146,11 @@ cv::Mat GammaDctIntensity(const cv::Mat& value, const IlluminationOptions& optio
 
 cv::Mat ApplyGammaDct(const cv::Mat& bgr, const IlluminationOptions& options) {
   const cv::Mat value = ValueChannel(bgr);
-  cv::Mat intensity = GammaDctIntensity(value, options);
+  const cv::Mat intensity = GammaDctIntensity(value, options);
   // A flat image keeps its (new) mean rather than turning black.
   const float flat =
       std::clamp(static_cast<float>(std::pow(options.gdct_mean, options.gdct_gamma)), 0.0f, 1.0f);
-  StretchToUnitRange(intensity, flat);
-  return ReplaceValue(bgr, value, intensity);
+  return ReplaceValue(bgr, value, intensity, FitUnitStretch(intensity, flat));
 }
 
 }  // namespace topos::illumination_internal

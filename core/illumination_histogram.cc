@@ -15,6 +15,7 @@
 #include <array>
 
 #include "core/illumination_internal.h"
+#include "core/illumination_simd.h"
 #include "opencv2/imgproc.hpp"
 
 namespace topos::illumination_internal {
@@ -59,7 +60,29 @@ cv::Mat ApplyHistogramEqualization(const cv::Mat& bgr) {
     const uint8_t* in = bgr.ptr<uint8_t>(y);
     const uint8_t* l = luma8.ptr<uint8_t>(y);
     float* o = out.ptr<float>(y);
-    for (int x = 0; x < bgr.cols; ++x) {
+    int x = 0;
+    const cv::v_float32x4 zero = cv::v_setzero_f32(), one = cv::v_setall_f32(1.0f);
+    const cv::v_float32x4 inv = cv::v_setall_f32(kInv255), vb = cv::v_setall_f32(kB),
+                          vg = cv::v_setall_f32(kG), vr = cv::v_setall_f32(kR);
+    for (; x <= bgr.cols - kSimdBytes; x += kSimdBytes) {
+      cv::v_uint8x16 b8, g8, r8;
+      cv::v_load_deinterleave(in + 3 * x, b8, g8, r8);
+      cv::v_float32x4 b[4], g[4], r[4];
+      WidenToFloat(b8, b);
+      WidenToFloat(g8, g);
+      WidenToFloat(r8, r);
+      cv::v_int32x4 level[4];
+      WidenToInt(cv::v_load(l + x), level);
+      for (int j = 0; j < 4; ++j) {
+        const cv::v_float32x4 luma = cv::v_muladd(vb, b[j], cv::v_muladd(vg, g[j], vr * r[j]));
+        const cv::v_float32x4 delta = cv::v_lut(target.data(), level[j]) - luma;
+        cv::v_store_interleave(o + 3 * (x + 4 * j),
+                               cv::v_min(cv::v_max(cv::v_muladd(b[j], inv, delta), zero), one),
+                               cv::v_min(cv::v_max(cv::v_muladd(g[j], inv, delta), zero), one),
+                               cv::v_min(cv::v_max(cv::v_muladd(r[j], inv, delta), zero), one));
+      }
+    }
+    for (; x < bgr.cols; ++x) {
       const float b = in[3 * x], g = in[3 * x + 1], r = in[3 * x + 2];
       // The shift is measured from the exact luma so Cb and Cr stay exact.
       const float delta = target[l[x]] - (kB * b + kG * g + kR * r);

@@ -24,19 +24,32 @@ namespace topos::illumination_internal {
 // turn noise into full-range contrast.
 inline constexpr double kMinStretchRange = 1e-6;
 
-// Maps a CV_32FC1 image linearly onto [0, 1] in place (min -> 0, max -> 1).
-// A constant image becomes `constant_value` everywhere.
+// The affine map x -> clamp(x * scale + shift, 0, 1) of a contrast stretch.
+struct UnitStretch {
+  float scale = 1.0f;
+  float shift = 0.0f;
+};
+
+// The min-max stretch of a CV_32FC1 image onto [0, 1] (min -> 0, max -> 1);
+// for a constant image, the map to `constant_value`.
+UnitStretch FitUnitStretch(const cv::Mat& image, float constant_value);
+
+// The same from a known minimum and maximum.
+UnitStretch UnitStretchFor(double lowest, double highest, float constant_value);
+
+// Applies FitUnitStretch(image, constant_value) to `image` in place.
 void StretchToUnitRange(cv::Mat& image, float constant_value);
 
 // HSV value V = max(B, G, R) of a CV_8UC3 BGR frame, as CV_8UC1.
 cv::Mat ValueChannel(const cv::Mat& bgr);
 
 // Rebuilds a colour image from `bgr` (CV_8UC3, whose ValueChannel is `value`)
-// with its HSV value replaced by `new_value` (CV_32FC1 in [0, 1]) while hue
-// and saturation stay as they were: every channel is scaled by
-// new_value / old_value. Pixels that were black (V = 0, no hue) become grey of
-// the new value. Returns CV_32FC3 in [0, 1].
-cv::Mat ReplaceValue(const cv::Mat& bgr, const cv::Mat& value, const cv::Mat& new_value);
+// with its HSV value replaced by stretch(intensity) (`intensity` CV_32FC1)
+// while hue and saturation stay as they were: every channel is scaled by
+// new_value / old_value. Pixels that were black (V = 0, no hue) become grey
+// of the new value. Returns CV_32FC3 in [0, 1].
+cv::Mat ReplaceValue(const cv::Mat& bgr, const cv::Mat& value, const cv::Mat& intensity,
+                     UnitStretch stretch);
 
 // ---- The six methods: frame (CV_8UC3 BGR) -> image ---------------------------
 
@@ -87,7 +100,10 @@ cv::Mat WienerReflectance(const cv::Mat& grey, double zeta);
 cv::Mat AdaptiveGammaTable(const IlluminationOptions& options);
 
 // Adaptive gamma: V^p before the contrast stretch, from CV_8UC1 V; CV_32FC1.
+// The second form also reports its minimum and maximum.
 cv::Mat AdaptiveGammaIntensity(const cv::Mat& value, const IlluminationOptions& options);
+cv::Mat AdaptiveGammaIntensity(const cv::Mat& value, const IlluminationOptions& options,
+                               float& lowest, float& highest);
 
 }  // namespace topos::illumination_internal
 

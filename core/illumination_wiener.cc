@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/illumination_internal.h"
+#include "core/illumination_simd.h"
 #include "opencv2/imgproc.hpp"
 
 namespace topos::illumination_internal {
@@ -46,23 +47,34 @@ cv::Mat SolveColumns(const cv::Mat& f, double zeta) {
   const std::vector<float> w = ThomasPivotInverses(n, zeta);
   const float z = static_cast<float>(zeta);
   cv::Mat eta(f.size(), CV_32FC1);
-  {  // forward sweep
-    const float* f0 = f.ptr<float>(0);
-    float* e0 = eta.ptr<float>(0);
-    for (int x = 0; x < width; ++x) e0[x] = z * f0[x] * w[0];
-  }
-  for (int i = 1; i < n; ++i) {
+  const cv::v_float32x4 vz = cv::v_setall_f32(z);
+  for (int i = 0; i < n; ++i) {  // forward sweep: d'[i] = (zeta f[i] + d'[i-1]) w[i]
     const float* fi = f.ptr<float>(i);
-    const float* prev = eta.ptr<float>(i - 1);
+    const float* prev = i > 0 ? eta.ptr<float>(i - 1) : nullptr;
     float* ei = eta.ptr<float>(i);
     const float wi = w[i];
-    for (int x = 0; x < width; ++x) ei[x] = (z * fi[x] + prev[x]) * wi;
+    const cv::v_float32x4 vw = cv::v_setall_f32(wi);
+    int x = 0;
+    if (prev == nullptr) {
+      for (; x <= width - 4; x += 4) cv::v_store(ei + x, vz * cv::v_load(fi + x) * vw);
+      for (; x < width; ++x) ei[x] = z * fi[x] * wi;
+      continue;
+    }
+    for (; x <= width - 4; x += 4) {
+      cv::v_store(ei + x, cv::v_muladd(vz, cv::v_load(fi + x), cv::v_load(prev + x)) * vw);
+    }
+    for (; x < width; ++x) ei[x] = (z * fi[x] + prev[x]) * wi;
   }
-  for (int i = n - 2; i >= 0; --i) {  // backward sweep
+  for (int i = n - 2; i >= 0; --i) {  // backward sweep: x[i] = d'[i] + w[i] x[i+1]
     const float* next = eta.ptr<float>(i + 1);
     float* ei = eta.ptr<float>(i);
     const float wi = w[i];
-    for (int x = 0; x < width; ++x) ei[x] += wi * next[x];
+    const cv::v_float32x4 vw = cv::v_setall_f32(wi);
+    int x = 0;
+    for (; x <= width - 4; x += 4) {
+      cv::v_store(ei + x, cv::v_muladd(vw, cv::v_load(next + x), cv::v_load(ei + x)));
+    }
+    for (; x < width; ++x) ei[x] += wi * next[x];
   }
   return eta;
 }
@@ -93,7 +105,13 @@ cv::Mat WienerReflectance(const cv::Mat& grey, double zeta) {
     const float* ec = eta_columns.ptr<float>(y);
     const float* er = eta_rows.ptr<float>(y);
     float* o = reflectance.ptr<float>(y);
-    for (int x = 0; x < grey.cols; ++x) o[x] = fy[x] - 0.5f * (ec[x] + er[x]);
+    const cv::v_float32x4 half = cv::v_setall_f32(0.5f);
+    int x = 0;
+    for (; x <= grey.cols - 4; x += 4) {
+      const cv::v_float32x4 eta = (cv::v_load(ec + x) + cv::v_load(er + x)) * half;
+      cv::v_store(o + x, cv::v_load(fy + x) - eta);
+    }
+    for (; x < grey.cols; ++x) o[x] = fy[x] - 0.5f * (ec[x] + er[x]);
   }
   return reflectance;
 }

@@ -2,6 +2,11 @@
 // GardensPoint frame resized to the size (a generated textured frame when the
 // data is absent), and BM_JpegDecode/<W>x<H>, decoding the same frame from a
 // quality-90 JPEG, as the floor every frame pays anyway.
+//
+// The target is one core per frame, so each benchmark runs OpenCV with one
+// thread (restored afterwards): otherwise cv::boxFilter, cv::cvtColor and
+// cv::imdecode may fan out to worker threads whose time the CPU column does
+// not show.
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -72,7 +77,20 @@ cv::Mat LoadFrame(const FrameSize& size) {
   return frame;
 }
 
+// Runs OpenCV single-threaded for the lifetime of the object.
+class SingleThreadedOpenCv {
+ public:
+  SingleThreadedOpenCv() : saved_(cv::getNumThreads()) { cv::setNumThreads(1); }
+  ~SingleThreadedOpenCv() { cv::setNumThreads(saved_); }
+  SingleThreadedOpenCv(const SingleThreadedOpenCv&) = delete;
+  SingleThreadedOpenCv& operator=(const SingleThreadedOpenCv&) = delete;
+
+ private:
+  int saved_;
+};
+
 void BM_Illumination(benchmark::State& state, IlluminationMethod method, cv::Mat frame) {
+  SingleThreadedOpenCv one_thread;
   IlluminationOptions options;
   options.method = method;
   for (auto _ : state) {
@@ -88,6 +106,7 @@ void BM_Illumination(benchmark::State& state, IlluminationMethod method, cv::Mat
 }
 
 void BM_JpegDecode(benchmark::State& state, std::vector<uint8_t> jpeg) {
+  SingleThreadedOpenCv one_thread;
   for (auto _ : state) {
     cv::Mat decoded = cv::imdecode(jpeg, cv::IMREAD_COLOR);
     if (decoded.empty()) {
