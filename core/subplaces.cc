@@ -16,19 +16,25 @@ double DescriptorDistance(std::span<const float> a, std::span<const float> b) {
     std::fprintf(stderr, "DescriptorDistance: lengths %zu and %zu differ\n", a.size(), b.size());
     std::abort();
   }
-  // Accumulate in float lanes (vectorisable) in blocks, in double across
-  // blocks, so 600-value sums keep ~1e-7 relative precision.
-  double sum = 0.0;
-  constexpr size_t kBlock = 64;
-  for (size_t begin = 0; begin < a.size(); begin += kBlock) {
-    const size_t end = std::min(a.size(), begin + kBlock);
-    float block = 0.0f;
-    for (size_t i = begin; i < end; ++i) {
-      const float d = a[i] - b[i];
-      block += d * d;
+  // Independent float lanes let the compiler vectorise without reordering a
+  // single reduction; each lane sums ~40 of 600 terms, so float keeps ~1e-7
+  // relative precision. Lanes are combined in double.
+  constexpr size_t kLanes = 16;
+  float lanes[kLanes] = {};
+  const size_t n = a.size();
+  size_t i = 0;
+  for (; i + kLanes <= n; i += kLanes) {
+    for (size_t l = 0; l < kLanes; ++l) {
+      const float d = a[i + l] - b[i + l];
+      lanes[l] += d * d;
     }
-    sum += block;
   }
+  double sum = 0.0;
+  for (; i < n; ++i) {
+    const double d = static_cast<double>(a[i]) - b[i];
+    sum += d * d;
+  }
+  for (float lane : lanes) sum += lane;
   return std::sqrt(sum);
 }
 
