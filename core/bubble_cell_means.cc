@@ -41,34 +41,35 @@ std::vector<Eigen::MatrixXd> FilterCellMeans(const cv::Mat& grey, const FilterBa
   const int n_pan = table.pan_bins();
   const int n_tilt = table.tilt_bins();
 
-  cv::Mat padded;
+  // Per-thread scratch, reused from frame to frame: fresh multi-megabyte
+  // buffers cost more in page faults than the arithmetic on them.
+  thread_local cv::Mat padded;
+  thread_local cv::Mat integral;  // (H + 2s + 1) x (W + 2s + 1): S(y, x) = sum padded[<y][<x]
   cv::copyMakeBorder(grey, padded, s, s, s, s, cv::BORDER_REFLECT_101);
-  cv::Mat integral;  // (H + 2s + 1) x (W + 2s + 1), S(y, x) = sum of padded[<y][<x]
   cv::integral(padded, integral, CV_64F);
   const int integral_cols = integral.cols;
 
   const Eigen::MatrixXd weights = FoldedWeights(bank);
   const int folded = (s + 1) * (s + 1);
 
-  // corners[f](t, p) = G(t, p) for t in 0..n_tilt, p in 0..n_pan.
-  std::vector<Eigen::MatrixXd> corners(n_filters, Eigen::MatrixXd(n_tilt + 1, n_pan + 1));
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> row_fold(s + 1,
-                                                                                 integral_cols);
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> gathered(n_pan + 1,
-                                                                                 folded);
+  // For each row boundary t, row p of `gathered` holds the folded
+  // integral-image samples around corner (t, p); one small product then
+  // gives G(t, p) for every filter.
+  using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using ConstRow = Eigen::Map<const Eigen::RowVectorXd>;
+  thread_local RowMajorMatrix row_fold;
+  thread_local RowMajorMatrix gathered;
+  row_fold.resize(s + 1, integral_cols);
+  gathered.resize(n_pan + 1, folded);
+  Eigen::MatrixXd corners(n_tilt + 1, (n_pan + 1) * n_filters);  // G(t, p) of f at (t, f * (n_pan + 1) + p)
   Eigen::MatrixXd corner_row(n_pan + 1, n_filters);
   for (int t = 0; t <= n_tilt; ++t) {
     const int centre_row = table.tilt_begin[t] + s;
     // Fold rows centre +- a of the integral image.
-    for (int a = 0; a <= s; ++a) {
-      const double* below = integral.ptr<double>(centre_row + a);
-      double* out = row_fold.row(a).data();
-      if (a == 0) {
-        for (int x = 0; x < integral_cols; ++x) out[x] = below[x];
-      } else {
-        const double* above = integral.ptr<double>(centre_row - a);
-        for (int x = 0; x < integral_cols; ++x) out[x] = below[x] + above[x];
-      }
+    row_fold.row(0) = ConstRow(integral.ptr<double>(centre_row), integral_cols);
+    for (int a = 1; a <= s; ++a) {
+      row_fold.row(a) = ConstRow(integral.ptr<double>(centre_row + a), integral_cols) +
+                        ConstRow(integral.ptr<double>(centre_row - a), integral_cols);
     }
     // Fold columns centre +- b at every column boundary.
     for (int p = 0; p <= n_pan; ++p) {
@@ -76,19 +77,21 @@ std::vector<Eigen::MatrixXd> FilterCellMeans(const cv::Mat& grey, const FilterBa
       double* out = gathered.row(p).data();
       for (int a = 0; a <= s; ++a) {
         const double* row = row_fold.row(a).data();
-        double* dst = out + (s + 1) * a;
-        dst[0] = row[centre_col];
-        for (int b = 1; b <= s; ++b) dst[b] = row[centre_col + b] + row[centre_col - b];
+        Eigen::Map<Eigen::RowVectorXd> dst(out + (s + 1) * a, s + 1);
+        dst(0) = row[centre_col];
+        dst.tail(s) = ConstRow(row + centre_col + 1, s) + ConstRow(row + centre_col - s, s).reverse();
       }
     }
     corner_row.noalias() = gathered * weights;
-    for (int f = 0; f < n_filters; ++f) corners[f].row(t) = corner_row.col(f).transpose();
+    for (int f = 0; f < n_filters; ++f) {
+      corners.row(t).segment(f * (n_pan + 1), n_pan + 1) = corner_row.col(f).transpose();
+    }
   }
 
   std::vector<Eigen::MatrixXd> means(n_filters, Eigen::MatrixXd(n_pan, n_tilt));
   for (int f = 0; f < n_filters; ++f) {
     const SpatialFilter& filter = bank.filters()[f];
-    const Eigen::MatrixXd& g = corners[f];
+    auto g = [&](int t, int p) { return corners(t, f * (n_pan + 1) + p); };
     for (int t = 0; t < n_tilt; ++t) {
       const int rows = table.tilt_begin[t + 1] - table.tilt_begin[t];
       for (int p = 0; p < n_pan; ++p) {
@@ -105,20 +108,22 @@ Eigen::MatrixXd ChannelCellMeans(const cv::Mat& channel, const PanTiltTable& tab
                                  double divisor) {
   const int n_pan = table.pan_bins();
   const int n_tilt = table.tilt_bins();
-  Eigen::MatrixXd means = Eigen::MatrixXd::Zero(n_pan, n_tilt);
+  // 32-bit sums while they cannot overflow (OpenCV vectorises that case).
+  const bool fits_int32 = static_cast<double>(channel.total()) * 255.0 < 2147483647.0;
+  thread_local cv::Mat integral;
+  cv::integral(channel, integral, fits_int32 ? CV_32S : CV_64F);
+  auto at = [&](int row, int col) -> double {
+    return fits_int32 ? integral.at<int32_t>(row, col) : integral.at<double>(row, col);
+  };
+  Eigen::MatrixXd means(n_pan, n_tilt);
   for (int t = 0; t < n_tilt; ++t) {
-    for (int i = table.tilt_begin[t]; i < table.tilt_begin[t + 1]; ++i) {
-      const uint8_t* row = channel.ptr<uint8_t>(i);
-      for (int p = 0; p < n_pan; ++p) {
-        uint32_t sum = 0;  // 255 x segment length: fits for any width below 2^24
-        for (int j = table.pan_begin[p]; j < table.pan_begin[p + 1]; ++j) sum += row[j];
-        means(p, t) += sum;
-      }
-    }
-    const int rows = table.tilt_begin[t + 1] - table.tilt_begin[t];
+    const int r0 = table.tilt_begin[t];
+    const int r1 = table.tilt_begin[t + 1];
     for (int p = 0; p < n_pan; ++p) {
-      const int cols = table.pan_begin[p + 1] - table.pan_begin[p];
-      means(p, t) /= static_cast<double>(rows) * cols * divisor;
+      const int c0 = table.pan_begin[p];
+      const int c1 = table.pan_begin[p + 1];
+      const double sum = at(r1, c1) - at(r0, c1) - at(r1, c0) + at(r0, c0);
+      means(p, t) = sum / (static_cast<double>(r1 - r0) * (c1 - c0) * divisor);
     }
   }
   return means;

@@ -89,39 +89,61 @@ absl::Status CheckFrame(const cv::Mat& frame, const char* what) {
   return absl::OkStatus();
 }
 
-// V of HSV (max of B, G, R) of an 8-bit frame.
-cv::Mat ValueChannel(const cv::Mat& frame) {
-  if (frame.channels() == 1) return frame;
-  cv::Mat value(frame.size(), CV_8UC1);
-  for (int i = 0; i < frame.rows; ++i) {
-    const uint8_t* bgr = frame.ptr<uint8_t>(i);
-    uint8_t* out = value.ptr<uint8_t>(i);
-    for (int j = 0; j < frame.cols; ++j) {
-      out[j] = std::max({bgr[3 * j], bgr[3 * j + 1], bgr[3 * j + 2]});
+// True when every value of a CV_32F image is in [0, 1] (NaN is not).
+// Eigen's vectorised reductions; cv::checkRange costs ~10 times more.
+bool AllInUnitInterval(const cv::Mat& image) {
+  const int n = image.cols * image.channels();
+  for (int i = 0; i < image.rows; ++i) {
+    const Eigen::Map<const Eigen::ArrayXf> row(image.ptr<float>(i), n);
+    if (!(row.minCoeff<Eigen::PropagateNaN>() >= 0.0f) ||
+        !(row.maxCoeff<Eigen::PropagateNaN>() <= 1.0f + 1e-6f)) {
+      return false;
     }
   }
-  return value;
+  return true;
 }
 
-// The gated hue code of every pixel of an 8-bit BGR or grey image.
-cv::Mat HueCodes(const cv::Mat& bgr_or_grey, const BubbleDescriptorOptions& options) {
-  cv::Mat bgr;
+// Per-thread scratch, reused from frame to frame: fresh multi-megabyte
+// buffers cost more in page faults than the arithmetic on them.
+struct Scratch {
+  cv::Mat grey, hue_source, bgr, hsv, codes, grey_codes, mask, value;
+  cv::Mat planes[3];
+};
+
+// V of HSV (max of B, G, R) of an 8-bit frame; may alias `frame`.
+cv::Mat ValueChannel(const cv::Mat& frame, Scratch& scratch) {
+  if (frame.channels() == 1) return frame;
+  cv::split(frame, scratch.planes);
+  cv::max(scratch.planes[0], scratch.planes[1], scratch.value);
+  cv::max(scratch.value, scratch.planes[2], scratch.value);
+  return scratch.value;
+}
+
+// GatedHueCode of every pixel of an 8-bit BGR or grey image, into
+// scratch.codes, with whole-image OpenCV operations (vectorised) rather than
+// a per-pixel branch; the reference test checks the two agree.
+void HueCodes(const cv::Mat& bgr_or_grey, const BubbleDescriptorOptions& options,
+              Scratch& scratch) {
   if (bgr_or_grey.channels() == 1) {
-    cv::cvtColor(bgr_or_grey, bgr, cv::COLOR_GRAY2BGR);
+    cv::cvtColor(bgr_or_grey, scratch.bgr, cv::COLOR_GRAY2BGR);
+    cv::cvtColor(scratch.bgr, scratch.hsv, cv::COLOR_BGR2HSV);
   } else {
-    bgr = bgr_or_grey;
+    cv::cvtColor(bgr_or_grey, scratch.hsv, cv::COLOR_BGR2HSV);
   }
-  cv::Mat hsv;
-  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
-  cv::Mat codes(hsv.size(), CV_8UC1);
-  for (int i = 0; i < hsv.rows; ++i) {
-    const uint8_t* px = hsv.ptr<uint8_t>(i);
-    uint8_t* out = codes.ptr<uint8_t>(i);
-    for (int j = 0; j < hsv.cols; ++j) {
-      out[j] = GatedHueCode(px[3 * j], px[3 * j + 1], px[3 * j + 2], options);
-    }
+  cv::split(scratch.hsv, scratch.planes);
+  const cv::Mat& hue = scratch.planes[0];
+  const cv::Mat& saturation = scratch.planes[1];
+  const cv::Mat& value = scratch.planes[2];
+  cv::Mat grey_lut(1, 256, CV_8U);
+  for (int v = 0; v < 256; ++v) {
+    grey_lut.at<uint8_t>(v) = v < 128 ? 1 : (v < options.val_upper ? 254 : 255);
   }
-  return codes;
+  cv::add(hue, cv::Scalar(38), scratch.codes);  // chromatic: H + 38
+  cv::LUT(value, grey_lut, scratch.grey_codes);  // achromatic: 0 / 1 / 254 / 255 by V
+  cv::compare(saturation, cv::Scalar(options.sat_lower), scratch.mask, cv::CMP_LT);
+  scratch.grey_codes.copyTo(scratch.codes, scratch.mask);
+  cv::compare(value, cv::Scalar(options.val_lower), scratch.mask, cv::CMP_LT);
+  scratch.codes.setTo(cv::Scalar(0), scratch.mask);  // too dark
 }
 
 }  // namespace
@@ -228,7 +250,7 @@ absl::Status BubbleDescriptor::ComputeFromIlluminated(const cv::Mat& illuminated
         "illuminated image is ", illuminated.cols, "x", illuminated.rows,
         " but working_frame is ", working_frame.cols, "x", working_frame.rows));
   }
-  if (!cv::checkRange(illuminated, /*quiet=*/true, nullptr, 0.0, 1.0 + 1e-6)) {
+  if (!AllInUnitInterval(illuminated)) {
     return absl::InvalidArgumentError("illuminated image has values outside [0, 1] or NaN");
   }
   return ComputeChecked(illuminated, working_frame, out);
@@ -243,12 +265,12 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
                          tables_.Get(width, height, FocalLengthForWidth(width)));
   FrameFeatures features;
   features.descriptor.assign(kBubbleDescriptorLength, 0.0f);
+  thread_local Scratch scratch;
   try {
-    cv::Mat grey;
+    cv::Mat grey = illuminated;
     if (illuminated.channels() == 3) {
-      cv::cvtColor(illuminated, grey, cv::COLOR_BGR2GRAY);
-    } else {
-      grey = illuminated;
+      cv::cvtColor(illuminated, scratch.grey, cv::COLOR_BGR2GRAY);
+      grey = scratch.grey;
     }
     const std::vector<Eigen::MatrixXd> filter_means = FilterCellMeans(grey, filter_bank_, *table);
     for (int f = 0; f < kBubbleFilterCount; ++f) {
@@ -259,19 +281,20 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
 
     cv::Mat hue_source;
     if (illuminated.channels() == 3) {
-      illuminated.convertTo(hue_source, CV_8U, 255.0);
+      illuminated.convertTo(scratch.hue_source, CV_8U, 255.0);
+      hue_source = scratch.hue_source;
     } else if (options_.single_channel_hue == SingleChannelHue::kFrameHue) {
       hue_source = working_frame;
     }
     features.has_hue = !hue_source.empty();
     if (features.has_hue) {
-      const Eigen::MatrixXd hue_means =
-          ChannelCellMeans(HueCodes(hue_source, options_), *table, 255.0);
-      ComputeBubbleInvariants(table->basis, hue_means,
+      HueCodes(hue_source, options_, scratch);
+      ComputeBubbleInvariants(table->basis, ChannelCellMeans(scratch.codes, *table, 255.0),
                               features.descriptor.data() + kHueBlockBegin);
     }
 
-    const Eigen::MatrixXd value_means = ChannelCellMeans(ValueChannel(working_frame), *table, 255.0);
+    const Eigen::MatrixXd value_means =
+        ChannelCellMeans(ValueChannel(working_frame, scratch), *table, 255.0);
     const double mean = value_means.mean();
     features.value_mean = static_cast<float>(mean);
     features.value_variance = static_cast<float>((value_means.array() - mean).square().mean());
