@@ -47,21 +47,21 @@ absl::Status PlaceDetectorOptions::Validate() const {
   }
   TOPOS_RETURN_IF_ERROR(CheckFiniteNonNegative("intensity_coherency_threshold (tau_kappa)",
                                                intensity_coherency_threshold));
-  TOPOS_RETURN_IF_ERROR(CheckFiniteNonNegative("hue_coherency_threshold (tau_kappaHue)",
-                                               hue_coherency_threshold));
+  TOPOS_RETURN_IF_ERROR(
+      CheckFiniteNonNegative("hue_coherency_threshold (tau_kappaHue)", hue_coherency_threshold));
   if (!std::isfinite(min_value_mean)) {
     return absl::InvalidArgumentError(
         absl::StrCat("min_value_mean (tau_mu) = ", min_value_mean, ", must be finite"));
   }
   if (!std::isfinite(min_value_variance)) {
-    return absl::InvalidArgumentError(absl::StrCat("min_value_variance (tau_sigma) = ",
-                                                   min_value_variance, ", must be finite"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_value_variance (tau_sigma) = ", min_value_variance, ", must be finite"));
   }
   TOPOS_RETURN_IF_ERROR(
       CheckNonNegative("max_outlier_cluster_size (tau_d)", max_outlier_cluster_size));
   if (!std::isfinite(chi_square_epsilon) || chi_square_epsilon <= 0) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "chi_square_epsilon = ", chi_square_epsilon, ", must be finite and > 0"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("chi_square_epsilon = ", chi_square_epsilon, ", must be finite and > 0"));
   }
   return absl::OkStatus();
 }
@@ -93,8 +93,7 @@ absl::Status PlaceDetector::ValidateFrame(uint64_t frame_id, const FrameFeatures
   }
   if (features.descriptor.size() != static_cast<size_t>(kBubbleDescriptorLength)) {
     return absl::InvalidArgumentError(absl::StrCat("descriptor has ", features.descriptor.size(),
-                                                   " values, expected ",
-                                                   kBubbleDescriptorLength));
+                                                   " values, expected ", kBubbleDescriptorLength));
   }
   for (size_t i = 0; i < features.descriptor.size(); ++i) {
     const float v = features.descriptor[i];
@@ -133,8 +132,8 @@ void PlaceDetector::ClosePlace(std::optional<DetectedPlace>* closed, int* discar
     std::vector<int> all(n);
     std::iota(all.begin(), all.end(), 0);
     place.mean = MeanDescriptor(place_descriptors_, all);
-    absl::StatusOr<std::vector<Subplace>> subplaces = ComputeSubplaces(
-        place_hierarchy_, place_descriptors_, options_.max_outlier_cluster_size);
+    absl::StatusOr<std::vector<Subplace>> subplaces =
+        ComputeSubplaces(place_hierarchy_, place_descriptors_, options_.max_outlier_cluster_size);
     if (!subplaces.ok()) {
       // The hierarchy is grown with the place and τ_d is validated, so this
       // cannot happen.
@@ -179,14 +178,14 @@ absl::StatusOr<FrameResult> PlaceDetector::Push(uint64_t frame_id, const FrameFe
       result.status = FrameStatus::kFirst;
     } else {
       result.intensity_distance =
-          ChiSquareDistance(IntensityBlock(features.descriptor), IntensityBlock(previous_->descriptor),
-                            options_.chi_square_epsilon);
+          ChiSquareDistance(IntensityBlock(features.descriptor),
+                            IntensityBlock(previous_->descriptor), options_.chi_square_epsilon);
       coherent = result.intensity_distance <= options_.intensity_coherency_threshold;
       result.hue_compared = features.has_hue && previous_has_hue_;
       if (result.hue_compared) {
-        result.hue_distance = ChiSquareDistance(HueBlock(features.descriptor),
-                                                HueBlock(previous_->descriptor),
-                                                options_.chi_square_epsilon);
+        result.hue_distance =
+            ChiSquareDistance(HueBlock(features.descriptor), HueBlock(previous_->descriptor),
+                              options_.chi_square_epsilon);
         coherent = coherent && result.hue_distance <= options_.hue_coherency_threshold;
       }
       result.status = coherent ? FrameStatus::kCoherent : FrameStatus::kIncoherent;

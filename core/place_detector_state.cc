@@ -22,17 +22,15 @@ namespace {
 
 constexpr uint32_t kFormatVersion = 1;
 
-void WriteFrame(uint64_t frame_id, const std::vector<float>& descriptor,
-                v1::DetectorFrame* out) {
+void WriteFrame(uint64_t frame_id, const std::vector<float>& descriptor, v1::DetectorFrame* out) {
   out->set_frame_id(frame_id);
   out->mutable_values()->Assign(descriptor.begin(), descriptor.end());
 }
 
 absl::Status CheckDescriptor(const std::string& field, const v1::DetectorFrame& frame) {
   if (frame.values_size() != kBubbleDescriptorLength) {
-    return absl::InvalidArgumentError(absl::StrCat(field, ".descriptor has ",
-                                                   frame.values_size(), " values, expected ",
-                                                   kBubbleDescriptorLength));
+    return absl::InvalidArgumentError(absl::StrCat(field, ".descriptor has ", frame.values_size(),
+                                                   " values, expected ", kBubbleDescriptorLength));
   }
   for (int i = 0; i < frame.values_size(); ++i) {
     const float v = frame.values(i);
@@ -46,9 +44,9 @@ absl::Status CheckDescriptor(const std::string& field, const v1::DetectorFrame& 
 
 // Checks the frames of `list` and that their ids continue the strictly
 // increasing sequence whose last id is *last_id (nullopt: none yet).
-absl::Status CheckFrameList(
-    const char* name, const google::protobuf::RepeatedPtrField<v1::DetectorFrame>& list,
-    std::optional<uint64_t>* last_id) {
+absl::Status CheckFrameList(const char* name,
+                            const google::protobuf::RepeatedPtrField<v1::DetectorFrame>& list,
+                            std::optional<uint64_t>* last_id) {
   for (int i = 0; i < list.size(); ++i) {
     const std::string field = absl::StrCat(name, "[", i, "]");
     TOPOS_RETURN_IF_ERROR(CheckDescriptor(field, list[i]));
@@ -103,8 +101,8 @@ absl::StatusOr<PlaceDetector> PlaceDetector::FromProto(const PlaceDetectorOption
                                                        const v1::PlaceDetectorState& state) {
   TOPOS_RETURN_IF_ERROR(options.Validate());
   if (state.format_version() != kFormatVersion) {
-    return absl::InvalidArgumentError(absl::StrCat("format_version = ", state.format_version(),
-                                                   ", expected ", kFormatVersion));
+    return absl::InvalidArgumentError(
+        absl::StrCat("format_version = ", state.format_version(), ", expected ", kFormatVersion));
   }
   // Held frames, in stream order: place, window, reservoir; then previous.
   std::optional<uint64_t> last_held_id;
@@ -138,9 +136,9 @@ absl::StatusOr<PlaceDetector> PlaceDetector::FromProto(const PlaceDetectorOption
                        " is below the last held frame id ", *last_held_id));
     }
     if (state.previous().frame_id() > state.last_frame_id()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "previous.frame_id = ", state.previous().frame_id(), " is above last_frame_id = ",
-          state.last_frame_id()));
+      return absl::InvalidArgumentError(
+          absl::StrCat("previous.frame_id = ", state.previous().frame_id(),
+                       " is above last_frame_id = ", state.last_frame_id()));
     }
   } else if (last_held_id.has_value()) {
     return absl::InvalidArgumentError(
@@ -149,12 +147,12 @@ absl::StatusOr<PlaceDetector> PlaceDetector::FromProto(const PlaceDetectorOption
   if (state.has_window()) {
     const v1::TemporalWindowState& w = state.window();
     if (w.start_sequence() > w.end_sequence() || w.end_sequence() >= state.frames_accepted()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("window start_sequence = ", w.start_sequence(), ", end_sequence = ",
-                       w.end_sequence(), " must satisfy start <= end < frames_accepted = ",
-                       state.frames_accepted()));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "window start_sequence = ", w.start_sequence(), ", end_sequence = ", w.end_sequence(),
+          " must satisfy start <= end < frames_accepted = ", state.frames_accepted()));
     }
-    if (static_cast<uint64_t>(state.reservoir_size()) > state.frames_accepted() - 1 - w.end_sequence()) {
+    if (static_cast<uint64_t>(state.reservoir_size()) >
+        state.frames_accepted() - 1 - w.end_sequence()) {
       return absl::InvalidArgumentError(absl::StrCat(
           "reservoir holds ", state.reservoir_size(), " frames but only ",
           state.frames_accepted() - 1 - w.end_sequence(), " arrived after window.end_sequence"));

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <utility>
@@ -31,8 +31,8 @@ int FindRoot(std::vector<int>& parent, int i) {
 void SlinkHierarchy::Insert(std::span<const double> distances) {
   const int n = size();
   if (static_cast<int>(distances.size()) != n) {
-    std::fprintf(stderr, "SlinkHierarchy::Insert: %zu distances for %d points\n",
-                 distances.size(), n);
+    std::fprintf(stderr, "SlinkHierarchy::Insert: %zu distances for %d points\n", distances.size(),
+                 n);
     std::abort();
   }
   // m(i): the distance from the new point to the cluster represented by i,

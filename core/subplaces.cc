@@ -87,9 +87,8 @@ absl::StatusOr<std::vector<Subplace>> ComputeSubplaces(
     int min_cluster_exclusive) {
   const int n = hierarchy.size();
   if (static_cast<int>(descriptors.size()) != n) {
-    return absl::InvalidArgumentError(absl::StrCat("descriptors has ", descriptors.size(),
-                                                   " entries but the hierarchy has ", n,
-                                                   " points"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "descriptors has ", descriptors.size(), " entries but the hierarchy has ", n, " points"));
   }
   if (min_cluster_exclusive < 0) {
     return absl::InvalidArgumentError(

@@ -107,7 +107,8 @@ PlaceDetector MakeDetector(const PlaceDetectorOptions& options = {}) {
   return *std::move(d);
 }
 
-RunOutput RunStream(const std::vector<FrameFeatures>& frames, const PlaceDetectorOptions& options = {}) {
+RunOutput RunStream(const std::vector<FrameFeatures>& frames,
+                    const PlaceDetectorOptions& options = {}) {
   PlaceDetector detector = MakeDetector(options);
   RunOutput out;
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -193,11 +194,14 @@ TEST(PlaceDetectorOptionsTest, ValidateNamesTheField) {
       {[](PlaceDetectorOptions& o) { o.min_place_frames = 0; }, "min_place_frames"},
       {[](PlaceDetectorOptions& o) { o.intensity_coherency_threshold = -0.1; },
        "intensity_coherency_threshold"},
-      {[](PlaceDetectorOptions& o) { o.intensity_coherency_threshold = std::numeric_limits<double>::quiet_NaN(); },
+      {[](PlaceDetectorOptions& o) {
+         o.intensity_coherency_threshold = std::numeric_limits<double>::quiet_NaN();
+       },
        "intensity_coherency_threshold"},
       {[](PlaceDetectorOptions& o) { o.hue_coherency_threshold = INFINITY; },
        "hue_coherency_threshold"},
-      {[](PlaceDetectorOptions& o) { o.min_value_mean = std::numeric_limits<double>::quiet_NaN(); }, "min_value_mean"},
+      {[](PlaceDetectorOptions& o) { o.min_value_mean = std::numeric_limits<double>::quiet_NaN(); },
+       "min_value_mean"},
       {[](PlaceDetectorOptions& o) { o.min_value_variance = -INFINITY; }, "min_value_variance"},
       {[](PlaceDetectorOptions& o) { o.max_outlier_cluster_size = -2; },
        "max_outlier_cluster_size"},
@@ -290,8 +294,8 @@ TEST(PlaceDetectorTest, DarkFramesDoNotResetTheCoherencyReference) {
 TEST(PlaceDetectorTest, ShortPlaceIsDiscardedAndCounted) {
   // A 0..19 | noise 20..24 | B 25..34 | noise 35..39 | C 40..59. B keeps
   // 26..34 (9 frames < τ_p), discarded when the second window closes at 42.
-  RunOutput out = RunStream(
-      StreamBuilder(6).Scene(0, 20).Noise(5).Scene(1, 10).Noise(5).Scene(2, 20).Build());
+  RunOutput out =
+      RunStream(StreamBuilder(6).Scene(0, 20).Noise(5).Scene(1, 10).Noise(5).Scene(2, 20).Build());
   ASSERT_EQ(out.places.size(), 2u);
   EXPECT_EQ(out.places[0].frame_ids, Ids(0, 20));
   EXPECT_EQ(out.places[1].frame_ids, Ids(41, 60));
@@ -328,8 +332,8 @@ TEST(PlaceDetectorTest, IncoherentFrameRightAfterTheGraceExtendsTheWindow) {
   // τ_n = 1: A 0..19, noise 20..23, A 24 (incoherent), A 25 (reservoir),
   // noise 26 (incoherent, k − W.end = 2 = τ_n + 1). The original closed and
   // reopened the window here; it extends it, and B follows.
-  RunOutput out = RunStream(
-      StreamBuilder(8).Scene(0, 20).Noise(4).Scene(0, 2).Noise(1).Scene(1, 20).Build());
+  RunOutput out =
+      RunStream(StreamBuilder(8).Scene(0, 20).Noise(4).Scene(0, 2).Noise(1).Scene(1, 20).Build());
   EXPECT_EQ(out.frames[26].status, FrameStatus::kIncoherent);
   EXPECT_EQ(out.frames[26].window_close, WindowClose::kNone);
   EXPECT_TRUE(out.frames[26].window_open);
@@ -405,7 +409,8 @@ TEST(PlaceDetectorTest, ThresholdsAreHonoured) {
   PlaceDetectorOptions strict;
   strict.intensity_coherency_threshold = 0.0;
   RunOutput s = RunStream(frames, strict);
-  for (size_t i = 1; i < frames.size(); ++i) EXPECT_EQ(s.frames[i].status, FrameStatus::kIncoherent);
+  for (size_t i = 1; i < frames.size(); ++i)
+    EXPECT_EQ(s.frames[i].status, FrameStatus::kIncoherent);
   EXPECT_TRUE(s.places.empty());
   PlaceDetectorOptions lax;
   lax.intensity_coherency_threshold = 1e9;
@@ -583,7 +588,9 @@ TEST(PlaceDetectorStateTest, CorruptStatesAreRejected) {
        [](v1::PlaceDetectorState& s) { s.mutable_window()->mutable_frames(0)->set_frame_id(1); },
        "window.frames[0].frame_id"},
       {"hierarchy size",
-       [](v1::PlaceDetectorState& s) { s.mutable_place_hierarchy()->mutable_pointer()->RemoveLast(); },
+       [](v1::PlaceDetectorState& s) {
+         s.mutable_place_hierarchy()->mutable_pointer()->RemoveLast();
+       },
        "place_hierarchy"},
       {"hierarchy pointer",
        [](v1::PlaceDetectorState& s) { s.mutable_place_hierarchy()->set_pointer(4, 2); },
@@ -600,8 +607,8 @@ TEST(PlaceDetectorStateTest, CorruptStatesAreRejected) {
       {"reservoir without window", [](v1::PlaceDetectorState& s) { s.clear_window(); },
        "reservoir"},
       {"previous missing", [](v1::PlaceDetectorState& s) { s.clear_previous(); }, "previous"},
-      {"previous too old",
-       [](v1::PlaceDetectorState& s) { s.mutable_previous()->set_frame_id(3); }, "previous.frame_id"},
+      {"previous too old", [](v1::PlaceDetectorState& s) { s.mutable_previous()->set_frame_id(3); },
+       "previous.frame_id"},
       {"previous in the future",
        [](v1::PlaceDetectorState& s) { s.mutable_previous()->set_frame_id(1000); },
        "previous.frame_id"},
@@ -668,11 +675,12 @@ TEST(PlaceDetectorRealDataTest, GardensPointDayInvariants) {
   // χ²) so the test exercises places, windows and subplaces.
   std::vector<double> kappa_i, kappa_h;
   for (size_t i = 1; i < frames.size(); ++i) {
-    kappa_i.push_back(ChiSquareDistance(
-        std::span(frames[i].descriptor).first(kIntensityBlockLength),
-        std::span(frames[i - 1].descriptor).first(kIntensityBlockLength)));
-    kappa_h.push_back(ChiSquareDistance(std::span(frames[i].descriptor).subspan(kHueBlockBegin),
-                                        std::span(frames[i - 1].descriptor).subspan(kHueBlockBegin)));
+    kappa_i.push_back(
+        ChiSquareDistance(std::span(frames[i].descriptor).first(kIntensityBlockLength),
+                          std::span(frames[i - 1].descriptor).first(kIntensityBlockLength)));
+    kappa_h.push_back(
+        ChiSquareDistance(std::span(frames[i].descriptor).subspan(kHueBlockBegin),
+                          std::span(frames[i - 1].descriptor).subspan(kHueBlockBegin)));
   }
   auto percentile = [](std::vector<double> v, double q) {
     std::sort(v.begin(), v.end());

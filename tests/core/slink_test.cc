@@ -30,7 +30,8 @@ Matrix RandomPointDistances(int n, int dims, std::mt19937& rng) {
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       double s = 0;
-      for (int k = 0; k < dims; ++k) s += (points[i][k] - points[j][k]) * (points[i][k] - points[j][k]);
+      for (int k = 0; k < dims; ++k)
+        s += (points[i][k] - points[j][k]) * (points[i][k] - points[j][k]);
       d[i][j] = std::sqrt(s);
     }
   }
@@ -201,7 +202,8 @@ TEST(SlinkTest, MatchesBruteForceWithManyTies) {
 TEST(SlinkTest, OrderInvariance) {
   std::mt19937 rng(99);
   for (int trial = 0; trial < 10; ++trial) {
-    const Matrix d = (trial % 2 == 0) ? RandomPointDistances(25, 4, rng) : RandomTiedDistances(25, rng);
+    const Matrix d =
+        (trial % 2 == 0) ? RandomPointDistances(25, 4, rng) : RandomTiedDistances(25, rng);
     const int n = static_cast<int>(d.size());
     SlinkHierarchy reference = Build(d);
     std::vector<int> order(n);
