@@ -39,14 +39,14 @@ std::vector<float> ThomasPivotInverses(int n, double zeta) {
   return w;
 }
 
-// Solves every column of `f` (CV_32FC1): returns eta with
-// (zeta I + D^T D) eta_col = zeta f_col.
-cv::Mat SolveColumns(const cv::Mat& f, double zeta) {
+// Solves every column of `f` (CV_32FC1) into `eta` (allocated if needed; may
+// be `f` itself): (zeta I + D^T D) eta_col = zeta f_col.
+void SolveColumns(const cv::Mat& f, double zeta, cv::Mat& eta) {
   const int n = f.rows;
   const int width = f.cols;
   const std::vector<float> w = ThomasPivotInverses(n, zeta);
   const float z = static_cast<float>(zeta);
-  cv::Mat eta(f.size(), CV_32FC1);
+  eta.create(f.size(), CV_32FC1);  // no-op when eta is f
   const cv::v_float32x4 vz = cv::v_setall_f32(z);
   for (int i = 0; i < n; ++i) {  // forward sweep: d'[i] = (zeta f[i] + d'[i-1]) w[i]
     const float* fi = f.ptr<float>(i);
@@ -76,7 +76,40 @@ cv::Mat SolveColumns(const cv::Mat& f, double zeta) {
     }
     for (; x < width; ++x) ei[x] += wi * next[x];
   }
-  return eta;
+}
+
+// Transpose of a CV_32FC1 image. cv::transpose walks the destination by
+// columns, one cache miss per element on large images; here 4 x 4 tiles are
+// transposed in registers, and 16 source rows go together so that each
+// destination row receives a whole 64-byte line at once.
+cv::Mat TransposeFloat(const cv::Mat& src) {
+  cv::Mat dst(src.cols, src.rows, CV_32FC1);
+  constexpr int kBand = 16;
+  int y0 = 0;
+  for (; y0 + kBand <= src.rows; y0 += kBand) {
+    int x = 0;
+    for (; x + 4 <= src.cols; x += 4) {
+      for (int s = 0; s < kBand; s += 4) {
+        cv::v_float32x4 r0 = cv::v_load(src.ptr<float>(y0 + s) + x);
+        cv::v_float32x4 r1 = cv::v_load(src.ptr<float>(y0 + s + 1) + x);
+        cv::v_float32x4 r2 = cv::v_load(src.ptr<float>(y0 + s + 2) + x);
+        cv::v_float32x4 r3 = cv::v_load(src.ptr<float>(y0 + s + 3) + x);
+        cv::v_transpose4x4(r0, r1, r2, r3, r0, r1, r2, r3);
+        cv::v_store(dst.ptr<float>(x) + y0 + s, r0);
+        cv::v_store(dst.ptr<float>(x + 1) + y0 + s, r1);
+        cv::v_store(dst.ptr<float>(x + 2) + y0 + s, r2);
+        cv::v_store(dst.ptr<float>(x + 3) + y0 + s, r3);
+      }
+    }
+    for (; x < src.cols; ++x) {
+      for (int y = y0; y < y0 + kBand; ++y) dst.at<float>(x, y) = src.at<float>(y, x);
+    }
+  }
+  for (int y = y0; y < src.rows; ++y) {  // the last rows, fewer than a band
+    const float* row = src.ptr<float>(y);
+    for (int x = 0; x < src.cols; ++x) dst.at<float>(x, y) = row[x];
+  }
+  return dst;
 }
 
 }  // namespace
@@ -93,13 +126,16 @@ cv::Mat WienerReflectance(const cv::Mat& grey, double zeta) {
     for (int x = 0; x < grey.cols; ++x) o[x] = log_v[in[x]];
   }
 
-  const cv::Mat eta_columns = SolveColumns(f, zeta);
-  cv::Mat f_transposed;
-  cv::transpose(f, f_transposed);
-  cv::Mat eta_rows;
-  cv::transpose(SolveColumns(f_transposed, zeta), eta_rows);
-
-  cv::Mat reflectance(grey.size(), CV_32FC1);
+  // Four image-sized buffers in all (f, its transpose, eta along rows, the
+  // result), solved in place where possible: large temporaries are returned
+  // to the OS between frames and cost page faults on the next one.
+  cv::Mat eta_rows_transposed = TransposeFloat(f);
+  SolveColumns(eta_rows_transposed, zeta, eta_rows_transposed);
+  const cv::Mat eta_rows = TransposeFloat(eta_rows_transposed);
+  eta_rows_transposed.release();
+  cv::Mat reflectance;
+  SolveColumns(f, zeta, reflectance);  // eta along columns, then overwritten
+  const cv::Mat& eta_columns = reflectance;
   for (int y = 0; y < grey.rows; ++y) {
     const float* fy = f.ptr<float>(y);
     const float* ec = eta_columns.ptr<float>(y);
