@@ -1,0 +1,395 @@
+#include "server/map_stream_reactors.h"
+
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/status_macros.h"
+#include "server/field_status.h"
+#include "server/map_settings.h"
+#include "storage/crc32c.h"
+
+namespace topos::server {
+namespace {
+
+grpc::Status Unavailable() {
+  return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down");
+}
+
+grpc::Status TooManyStreams(const ServiceEnv& env) {
+  return grpc::Status(
+      grpc::StatusCode::RESOURCE_EXHAUSTED,
+      absl::StrCat("the server has its maximum of ", env.limits.max_streams, " streams open"));
+}
+
+// Admission shared by the three reactors: empty status = admitted.
+std::optional<grpc::Status> Admit(ServiceEnv* env, bool* holds_slot) {
+  if (env->draining.load()) return Unavailable();
+  if (!env->slots.AcquireStream()) return TooManyStreams(*env);
+  *holds_slot = true;
+  env->metrics->active_streams().Increment();
+  return std::nullopt;
+}
+
+void Release(ServiceEnv* env, bool holds_slot) {
+  if (!holds_slot) return;
+  env->slots.ReleaseStream();
+  env->metrics->active_streams().Decrement();
+}
+
+}  // namespace
+
+// ---- WatchMap ---------------------------------------------------------------
+
+WatchMapReactor::WatchMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
+                                 const topos::v1::WatchMapRequest* request)
+    : env_(env) {
+  if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
+    finish_called_ = true;
+    Finish(*refused);
+    return;
+  }
+  setup_pending_ = true;
+  env_->pool->Submit([this, name = request->map()] { Register(name); });
+}
+
+void WatchMapReactor::Register(std::string map_name) {
+  absl::StatusOr<std::string> map_id = ParseMapName(map_name, "map");
+  absl::StatusOr<std::shared_ptr<MapRuntime>> runtime =
+      map_id.ok() ? env_->registry->Get(*map_id)
+                  : absl::StatusOr<std::shared_ptr<MapRuntime>>(map_id.status());
+  int watcher_id = 0;
+  if (runtime.ok()) {
+    watcher_id =
+        (*runtime)->AddWatcher([this](const topos::v1::NavigateEvent& event) { Enqueue(event); });
+  }
+  bool finish = false;
+  bool remove = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    setup_pending_ = false;
+    if (!runtime.ok()) {
+      ended_ = true;
+      end_status_ = ToGrpcStatus(runtime.status());
+    } else {
+      runtime_ = *runtime;
+      watcher_id_ = watcher_id;
+      remove = ended_;  // cancelled while registering
+    }
+    if (!remove) finish = ShouldFinishLocked();
+  }
+  if (remove) {
+    (*runtime)->RemoveWatcher(watcher_id);
+    std::lock_guard<std::mutex> lock(mutex_);
+    watcher_id_ = 0;
+    finish = ShouldFinishLocked();
+  }
+  if (finish) Finish(end_status_);
+}
+
+void WatchMapReactor::Enqueue(const topos::v1::NavigateEvent& event) {
+  bool start_write = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (ended_) return;
+    if (queue_.size() >= kMaxQueuedEvents) {
+      queue_.pop_front();
+      env_->metrics->CountBackpressure();
+    }
+    queue_.push_back(event);
+    StartNextWriteLocked(&start_write);
+  }
+  if (start_write) StartWrite(&write_buffer_);
+}
+
+void WatchMapReactor::StartNextWriteLocked(bool* start_write) {
+  if (write_in_flight_ || ended_ || queue_.empty()) return;
+  write_buffer_ = std::move(queue_.front());
+  queue_.pop_front();
+  write_in_flight_ = true;
+  *start_write = true;
+}
+
+bool WatchMapReactor::ShouldFinishLocked() {
+  if (finish_called_ || !ended_ || setup_pending_ || write_in_flight_ || watcher_id_ != 0) {
+    return false;
+  }
+  finish_called_ = true;
+  return true;
+}
+
+void WatchMapReactor::OnWriteDone(bool ok) {
+  bool start_write = false;
+  bool end = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    write_in_flight_ = false;
+    if (!ok) {
+      end = !ended_;
+      ended_ = true;
+      end_status_ = grpc::Status(grpc::StatusCode::CANCELLED, "the client went away");
+    } else {
+      StartNextWriteLocked(&start_write);
+    }
+  }
+  if (start_write) StartWrite(&write_buffer_);
+  if (end) OnCancel();
+}
+
+void WatchMapReactor::OnCancel() {
+  std::shared_ptr<MapRuntime> runtime;
+  int watcher_id = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!ended_) end_status_ = grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled");
+    ended_ = true;
+    runtime = runtime_;
+    watcher_id = watcher_id_;
+  }
+  // Outside mutex_: Publish holds the watcher lock while calling Enqueue,
+  // which takes mutex_.
+  if (watcher_id != 0) runtime->RemoveWatcher(watcher_id);
+  bool finish = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    watcher_id_ = 0;
+    finish = ShouldFinishLocked();
+  }
+  if (finish) Finish(end_status_);
+}
+
+void WatchMapReactor::OnDone() {
+  Release(env_, holds_stream_slot_);
+  delete this;
+}
+
+// ---- ExportMap --------------------------------------------------------------
+
+ExportMapReactor::ExportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
+                                   const topos::v1::ExportMapRequest* request)
+    : env_(env) {
+  if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
+    finish_called_ = true;
+    Finish(*refused);
+    return;
+  }
+  env_->pool->Submit([this, name = request->name()] { Prepare(name); });
+}
+
+void ExportMapReactor::Prepare(std::string map_name) {
+  std::vector<topos::v1::MapArchiveChunk> chunks;
+  absl::Status status = [&]() -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(map_name, "name"));
+    TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(map_id));
+    TOPOS_ASSIGN_OR_RETURN(topos::v1::MapArchive archive, runtime->Export());
+    const std::string bytes = archive.SerializeAsString();
+    topos::v1::MapArchiveChunk header;
+    *header.mutable_header()->mutable_map() = archive.map();
+    header.mutable_header()->set_format_version(1);
+    chunks.push_back(std::move(header));
+    for (size_t offset = 0; offset < bytes.size(); offset += kChunkBytes) {
+      topos::v1::MapArchiveChunk data;
+      data.set_data(bytes.substr(offset, kChunkBytes));
+      chunks.push_back(std::move(data));
+    }
+    topos::v1::MapArchiveChunk trailer;
+    trailer.mutable_trailer()->set_total_bytes(bytes.size());
+    trailer.mutable_trailer()->set_crc32c(storage::Crc32c(bytes));
+    chunks.push_back(std::move(trailer));
+    return absl::OkStatus();
+  }();
+  bool start_write = false;
+  std::optional<grpc::Status> finish;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    preparing_ = false;
+    if (!status.ok()) error_ = ToGrpcStatus(status);
+    chunks_ = std::move(chunks);
+    NextLocked(&start_write, &finish);
+  }
+  if (start_write) StartWrite(&chunks_[next_chunk_ - 1]);
+  if (finish) Finish(*finish);
+}
+
+void ExportMapReactor::NextLocked(bool* start_write, std::optional<grpc::Status>* finish) {
+  if (finish_called_ || preparing_ || write_in_flight_) return;
+  if (!error_.has_value() && cancelled_) {
+    error_ = grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled");
+  }
+  if (!error_.has_value() && next_chunk_ < chunks_.size()) {
+    ++next_chunk_;
+    write_in_flight_ = true;
+    *start_write = true;
+    return;
+  }
+  finish_called_ = true;
+  *finish = error_.value_or(grpc::Status::OK);
+}
+
+void ExportMapReactor::OnWriteDone(bool ok) {
+  bool start_write = false;
+  std::optional<grpc::Status> finish;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    write_in_flight_ = false;
+    if (!ok && !error_.has_value()) {
+      error_ = grpc::Status(grpc::StatusCode::CANCELLED, "the client went away");
+    }
+    NextLocked(&start_write, &finish);
+  }
+  // chunks_ is not modified after Prepare, so the pointer stays valid.
+  if (start_write) StartWrite(&chunks_[next_chunk_ - 1]);
+  if (finish) Finish(*finish);
+}
+
+void ExportMapReactor::OnCancel() {
+  bool start_write = false;
+  std::optional<grpc::Status> finish;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    cancelled_ = true;
+    NextLocked(&start_write, &finish);
+  }
+  if (finish) Finish(*finish);
+}
+
+void ExportMapReactor::OnDone() {
+  Release(env_, holds_stream_slot_);
+  delete this;
+}
+
+// ---- ImportMap --------------------------------------------------------------
+
+ImportMapReactor::ImportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
+                                   topos::v1::Map* response)
+    : env_(env), response_(response) {
+  if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
+    finish_called_ = true;
+    Finish(*refused);
+    return;
+  }
+  StartRead(&read_buffer_);
+}
+
+absl::Status ImportMapReactor::Accept(const topos::v1::ImportMapRequest& request) {
+  switch (expect_) {
+    case Expect::kTarget:
+      if (!request.has_target()) return InvalidField("target", "the first message must carry it");
+      if (!IsValidMapId(request.target().map_id())) {
+        return InvalidField("target.map_id", "must match [a-z][a-z0-9-]{0,62}");
+      }
+      map_id_ = request.target().map_id();
+      expect_ = Expect::kHeader;
+      return absl::OkStatus();
+    case Expect::kHeader:
+      if (!request.chunk().has_header()) {
+        return InvalidField("chunk.header", "the second message must carry the archive header");
+      }
+      if (request.chunk().header().format_version() != 1) {
+        return InvalidField("chunk.header.format_version", "only format 1 is supported");
+      }
+      expect_ = Expect::kData;
+      return absl::OkStatus();
+    case Expect::kData:
+      if (request.chunk().has_trailer()) {
+        trailer_ = request.chunk().trailer();
+        expect_ = Expect::kEnd;
+        return absl::OkStatus();
+      }
+      if (!request.has_chunk() ||
+          request.chunk().chunk_case() != topos::v1::MapArchiveChunk::kData) {
+        return InvalidField("chunk.data", "expected a data chunk or the trailer");
+      }
+      if (static_cast<int64_t>(data_.size() + request.chunk().data().size()) >
+          env_->limits.max_archive_bytes) {
+        return FieldError(
+            absl::StatusCode::kResourceExhausted, "chunk.data",
+            absl::StrCat("the archive exceeds ", env_->limits.max_archive_bytes, " bytes"));
+      }
+      crc_ = storage::Crc32cExtend(crc_, request.chunk().data());
+      data_.append(request.chunk().data());
+      return absl::OkStatus();
+    case Expect::kEnd:
+      return InvalidField("chunk", "nothing may follow the trailer");
+  }
+  return absl::InternalError("unreachable");
+}
+
+absl::Status ImportMapReactor::Commit() {
+  if (trailer_.total_bytes() != data_.size()) {
+    return InvalidField(
+        "chunk.trailer.total_bytes",
+        absl::StrCat("says ", trailer_.total_bytes(), " bytes; ", data_.size(), " arrived"));
+  }
+  if (trailer_.crc32c() != crc_) {
+    return FieldError(absl::StatusCode::kDataLoss, "chunk.trailer.crc32c",
+                      "does not match the data received");
+  }
+  topos::v1::MapArchive archive;
+  if (!archive.ParseFromString(data_)) {
+    return FieldError(absl::StatusCode::kDataLoss, "chunk.data", "the archive does not parse");
+  }
+  // The archive must be usable by this build before anything is stored.
+  TOPOS_ASSIGN_OR_RETURN(MapSettings settings, ResolveMapConfig(archive.map().config()));
+  TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<BubbleDescriptor> extractor,
+                         BubbleDescriptor::Create(settings.descriptor));
+  if (extractor->fingerprint() != archive.map().descriptor_fingerprint()) {
+    return absl::FailedPreconditionError(
+        "the archive's descriptors were computed by a different descriptor configuration "
+        "(fingerprint mismatch); they cannot be used by this server");
+  }
+  TOPOS_RETURN_IF_ERROR(
+      env_->registry->store().ImportMap(map_id_, absl::StrCat("maps/", map_id_), archive));
+  absl::StatusOr<std::shared_ptr<MapRuntime>> runtime = env_->registry->Get(map_id_);
+  if (!runtime.ok()) {
+    // Inconsistent records: take the map back out.
+    env_->registry->Evict(map_id_);
+    env_->registry->Delete(map_id_).IgnoreError();
+    return absl::DataLossError(absl::StrCat("the archive's records do not form a valid map: ",
+                                            runtime.status().message()));
+  }
+  *response_ = (*runtime)->map();
+  return absl::OkStatus();
+}
+
+void ImportMapReactor::OnReadDone(bool ok) {
+  if (ok) {
+    absl::Status accepted = Accept(read_buffer_);
+    if (accepted.ok()) {
+      StartRead(&read_buffer_);
+      return;
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (finish_called_) return;
+    finish_called_ = true;
+    Finish(ToGrpcStatus(accepted));
+    return;
+  }
+  // The client half-closed (or the call was cancelled).
+  if (expect_ != Expect::kEnd) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (finish_called_) return;
+    finish_called_ = true;
+    Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        "chunk.trailer: the stream ended before the archive trailer"));
+    return;
+  }
+  env_->pool->Submit([this] {
+    absl::Status status = Commit();
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (finish_called_) return;
+    finish_called_ = true;
+    Finish(ToGrpcStatus(status));
+  });
+}
+
+void ImportMapReactor::OnCancel() {
+  // The pending read completes with ok = false and finishes the call, or
+  // the commit task does.
+}
+
+void ImportMapReactor::OnDone() {
+  Release(env_, holds_stream_slot_);
+  delete this;
+}
+
+}  // namespace topos::server

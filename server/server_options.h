@@ -1,0 +1,56 @@
+// ServerOptions: every setting of topos-server, from a topos.v1.ServerConfig
+// (a --config file in text format, or simple key=value lines) overridden by
+// command-line flags (--listen, --data-dir, ... : the ServerConfig field
+// names with '-' for '_').
+//
+// Plain value types and pure functions; thread-safe.
+#ifndef TOPOS_SERVER_SERVER_OPTIONS_H_
+#define TOPOS_SERVER_SERVER_OPTIONS_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "server/service_env.h"
+#include "topos/v1/server_config.pb.h"
+
+namespace topos::server {
+
+struct ServerOptions {
+  std::string listen = "127.0.0.1:50051";
+  std::string data_dir = "./var/topos";
+  // host:port of the Prometheus endpoint; empty = none.
+  std::string metrics_listen;
+  // 0 = hardware concurrency.
+  int worker_threads = 0;
+  int max_message_bytes = 16 << 20;
+  int keepalive_time_ms = 30000;
+  int keepalive_timeout_ms = 10000;
+  int drain_grace_ms = 5000;
+  ServiceLimits limits;
+};
+
+// Parses a config file's contents: text-format ServerConfig, or key=value
+// lines ('#' comments). INVALID_ARGUMENT naming the line or field.
+absl::StatusOr<topos::v1::ServerConfig> ParseServerConfig(const std::string& contents);
+
+// Reads and parses `path`.
+absl::StatusOr<topos::v1::ServerConfig> LoadServerConfig(const std::string& path);
+
+// Parses flags (argv[1..]) into a ServerConfig; `--config FILE` is returned
+// separately. `--help` gives a NOT_FOUND status whose message is the usage.
+struct ParsedFlags {
+  topos::v1::ServerConfig config;
+  std::string config_file;
+};
+absl::StatusOr<ParsedFlags> ParseServerFlags(const std::vector<std::string>& args);
+
+// Applies a config (unset / zero fields keep the defaults) and validates.
+absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& config);
+
+// The --help text.
+std::string ServerUsage();
+
+}  // namespace topos::server
+
+#endif  // TOPOS_SERVER_SERVER_OPTIONS_H_

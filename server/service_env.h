@@ -1,0 +1,93 @@
+// ServiceEnv: what every RPC handler of the Topos service shares — the map
+// registry, the worker pool, metrics, the image decoder, limits, stream
+// accounting and the draining flag.
+//
+// Ownership: owned by ToposServer, outlives every RPC. Thread-safe.
+#ifndef TOPOS_SERVER_SERVICE_ENV_H_
+#define TOPOS_SERVER_SERVICE_ENV_H_
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include "absl/status/status.h"
+#include "server/image_decoder.h"
+#include "server/map_registry.h"
+#include "server/metrics.h"
+#include "server/navigation_session.h"
+#include "server/worker_pool.h"
+
+namespace grpc {
+class Status;
+}  // namespace grpc
+
+namespace topos::server {
+
+struct ServiceLimits {
+  // Open Navigate + WatchMap + ExportMap + ImportMap streams, in total.
+  int max_streams = 256;
+  // Open Navigate streams of one robot id.
+  int max_streams_per_robot = 2;
+  // Frames buffered per Navigate stream before it stops reading.
+  int stream_queue_depth = 8;
+  // Events buffered per stream before its processing pauses (a client that
+  // does not read stops the server reading its frames).
+  int max_pending_events = 64;
+  // Largest image, in pixels.
+  int64_t max_image_pixels = 16 << 20;
+  // Frames per Recognize call.
+  int max_recognize_frames = 1000;
+  // Largest archive ImportMap accepts.
+  int64_t max_archive_bytes = int64_t{1} << 30;
+  SessionOptions session;
+};
+
+// Counts open streams against the limits.
+class StreamSlots {
+ public:
+  explicit StreamSlots(const ServiceLimits& limits) : limits_(limits) {}
+  // False when the total limit is reached.
+  bool AcquireStream();
+  void ReleaseStream();
+  // False when the robot has max_streams_per_robot Navigate streams.
+  bool AcquireRobot(const std::string& robot_id);
+  void ReleaseRobot(const std::string& robot_id);
+
+ private:
+  const ServiceLimits limits_;
+  std::mutex mutex_;
+  int streams_ = 0;                    // guarded by mutex_
+  std::map<std::string, int> robots_;  // guarded by mutex_
+};
+
+struct ServiceEnv {
+  ServiceEnv(MapRegistry* registry_in, WorkerPool* pool_in, ServerMetrics* metrics_in,
+             const ServiceLimits& limits_in)
+      : registry(registry_in),
+        pool(pool_in),
+        metrics(metrics_in),
+        limits(limits_in),
+        decoder(limits_in.max_image_pixels),
+        slots(limits_in) {}
+
+  MapRegistry* const registry;
+  WorkerPool* const pool;
+  ServerMetrics* const metrics;
+  const ServiceLimits limits;
+  const ImageDecoder decoder;
+  StreamSlots slots;
+  // Set at the start of drain: new streams get UNAVAILABLE.
+  std::atomic<bool> draining{false};
+};
+
+// absl and gRPC share the canonical code numbering.
+grpc::Status ToGrpcStatus(const absl::Status& status);
+
+// "OK", "NOT_FOUND", ... for metrics labels.
+const char* CodeName(int code);
+
+}  // namespace topos::server
+
+#endif  // TOPOS_SERVER_SERVICE_ENV_H_

@@ -1,0 +1,114 @@
+#include "server/topos_server.h"
+
+#include <chrono>
+#include <mutex>
+#include <string>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/status_macros.h"
+#include "core/version.h"
+#include "grpcpp/ext/proto_server_reflection_plugin.h"
+#include "grpcpp/grpcpp.h"
+#include "grpcpp/health_check_service_interface.h"
+#include "prometheus/exposer.h"
+#include "server/map_registry.h"
+#include "server/service_env.h"
+#include "server/topos_service.h"
+#include "server/worker_pool.h"
+#include "storage/map_store.h"
+
+namespace topos::server {
+
+struct ToposServer::Impl {
+  ServerOptions options;
+  std::unique_ptr<storage::MapStore> store;
+  std::unique_ptr<ServerMetrics> metrics;
+  std::unique_ptr<WorkerPool> pool;
+  std::unique_ptr<MapRegistry> registry;
+  std::unique_ptr<ServiceEnv> env;
+  std::unique_ptr<ToposService> service;
+  std::unique_ptr<grpc::Server> server;
+  std::unique_ptr<prometheus::Exposer> exposer;
+  int port = 0;
+  int metrics_port = 0;
+  std::mutex shutdown_mutex;
+  bool shut_down = false;
+};
+
+ToposServer::ToposServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+ToposServer::~ToposServer() { Shutdown(); }
+
+absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  TOPOS_ASSIGN_OR_RETURN(impl->store,
+                         storage::MapStore::Open(options.data_dir, storage::MapStoreOptions()));
+  impl->metrics = std::make_unique<ServerMetrics>(std::string(topos::Version()));
+  impl->pool = std::make_unique<WorkerPool>(std::max(1, options.worker_threads));
+  impl->registry = std::make_unique<MapRegistry>(impl->store.get(), impl->metrics.get());
+  impl->env = std::make_unique<ServiceEnv>(impl->registry.get(), impl->pool.get(),
+                                           impl->metrics.get(), options.limits);
+  impl->service = std::make_unique<ToposService>(impl->env.get());
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &impl->port);
+  builder.RegisterService(impl->service.get());
+  builder.SetMaxReceiveMessageSize(options.max_message_bytes);
+  builder.SetMaxSendMessageSize(options.max_message_bytes);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, options.keepalive_time_ms);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, options.keepalive_timeout_ms);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  // Robots' keepalive pings (>= 10 s apart) must not count as abuse.
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS, 30 * 60 * 1000);
+  impl->server = builder.BuildAndStart();
+  if (impl->server == nullptr || impl->port == 0) {
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", options.listen));
+  }
+  if (!options.metrics_listen.empty()) {
+    try {
+      impl->exposer = std::make_unique<prometheus::Exposer>(options.metrics_listen);
+      impl->exposer->RegisterCollectable(impl->metrics->registry());
+      const auto ports = impl->exposer->GetListeningPorts();
+      impl->metrics_port = ports.empty() ? 0 : ports.front();
+    } catch (const std::exception& e) {
+      impl->server->Shutdown(std::chrono::system_clock::now());
+      return absl::UnavailableError(
+          absl::StrCat("cannot serve metrics on ", options.metrics_listen, ": ", e.what()));
+    }
+  }
+  // The DB is open and the service registered: only now report SERVING.
+  impl->server->GetHealthCheckService()->SetServingStatus(true);
+  return std::unique_ptr<ToposServer>(new ToposServer(std::move(impl)));
+}
+
+int ToposServer::port() const { return impl_->port; }
+int ToposServer::metrics_port() const { return impl_->metrics_port; }
+ServerMetrics& ToposServer::metrics() { return *impl_->metrics; }
+
+void ToposServer::Shutdown() {
+  std::lock_guard<std::mutex> lock(impl_->shutdown_mutex);
+  if (impl_->shut_down) return;
+  impl_->shut_down = true;
+  impl_->env->draining = true;
+  impl_->server->GetHealthCheckService()->SetServingStatus(false);
+  // In-flight streams get the grace period, then are cancelled; Shutdown
+  // returns once every reactor has finished (their sessions stored by the
+  // still-running worker pool).
+  impl_->server->Shutdown(std::chrono::system_clock::now() +
+                          std::chrono::milliseconds(impl_->options.drain_grace_ms));
+  impl_->server->Wait();
+  impl_->server.reset();
+  impl_->pool.reset();  // runs what is queued, joins
+  impl_->exposer.reset();
+  impl_->service.reset();
+  impl_->env.reset();
+  impl_->registry.reset();
+  impl_->store.reset();  // closes RocksDB
+}
+
+}  // namespace topos::server

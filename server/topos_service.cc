@@ -1,0 +1,207 @@
+#include "server/topos_service.h"
+
+#include <chrono>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "core/status_macros.h"
+#include "server/field_status.h"
+#include "server/map_stream_reactors.h"
+#include "server/navigate_reactor.h"
+
+namespace topos::server {
+namespace {
+
+constexpr int kDefaultPageSize = 50;
+constexpr int kMaxPageSize = 1000;
+
+// Page tokens are opaque to clients; inside they are "m:" + last map id or
+// "p:" + last place id, so a token of one list is refused by the other.
+constexpr char kMapTokenPrefix[] = "m:";
+constexpr char kPlaceTokenPrefix[] = "p:";
+
+}  // namespace
+
+absl::StatusOr<int> ResolvePageSize(int page_size, const std::string& field) {
+  if (page_size < 0) return InvalidField(field, "must not be negative");
+  if (page_size == 0) return kDefaultPageSize;
+  return std::min(page_size, kMaxPageSize);
+}
+
+grpc::ServerUnaryReactor* ToposService::RunUnary(grpc::CallbackServerContext* context,
+                                                 const char* method,
+                                                 std::function<absl::Status()> handler) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const auto start = std::chrono::steady_clock::now();
+  if (env_->draining.load()) {
+    reactor->Finish(grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"));
+    return reactor;
+  }
+  env_->pool->Submit([this, reactor, method, start, handler = std::move(handler)] {
+    absl::Status status = handler();
+    env_->metrics->ObserveRpc(
+        method, CodeName(static_cast<int>(status.code())),
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    reactor->Finish(ToGrpcStatus(status));
+  });
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* ToposService::CreateMap(grpc::CallbackServerContext* context,
+                                                  const topos::v1::CreateMapRequest* request,
+                                                  topos::v1::Map* response) {
+  return RunUnary(context, "CreateMap", [this, request, response]() -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(*response, env_->registry->Create(request->map_id(), request->map(),
+                                                             request->request_id()));
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* ToposService::GetMap(grpc::CallbackServerContext* context,
+                                               const topos::v1::GetMapRequest* request,
+                                               topos::v1::Map* response) {
+  return RunUnary(context, "GetMap", [this, request, response]() -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->name(), "name"));
+    TOPOS_ASSIGN_OR_RETURN(*response, env_->registry->store().GetMap(map_id));
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* ToposService::ListMaps(grpc::CallbackServerContext* context,
+                                                 const topos::v1::ListMapsRequest* request,
+                                                 topos::v1::ListMapsResponse* response) {
+  return RunUnary(context, "ListMaps", [this, request, response]() -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(int page_size, ResolvePageSize(request->page_size(), "page_size"));
+    std::string after;
+    if (!request->page_token().empty()) {
+      const std::string& token = request->page_token();
+      if (token.rfind(kMapTokenPrefix, 0) != 0 || !IsValidMapId(token.substr(2))) {
+        return InvalidField("page_token", "is not a token from ListMaps");
+      }
+      after = token.substr(2);
+    }
+    TOPOS_ASSIGN_OR_RETURN(auto maps, env_->registry->store().ListMaps(after, page_size + 1));
+    const bool more = static_cast<int>(maps.size()) > page_size;
+    if (more) maps.resize(page_size);
+    for (auto& [id, map] : maps) *response->add_maps() = std::move(map);
+    if (more) response->set_next_page_token(absl::StrCat(kMapTokenPrefix, maps.back().first));
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* ToposService::DeleteMap(grpc::CallbackServerContext* context,
+                                                  const topos::v1::DeleteMapRequest* request,
+                                                  topos::v1::DeleteMapResponse*) {
+  return RunUnary(context, "DeleteMap", [this, request]() -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->name(), "name"));
+    return env_->registry->Delete(map_id);
+  });
+}
+
+grpc::ServerBidiReactor<topos::v1::NavigateRequest, topos::v1::NavigateEvent>*
+ToposService::Navigate(grpc::CallbackServerContext* context) {
+  return new NavigateReactor(env_, context);
+}
+
+grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* context,
+                                                  const topos::v1::RecognizeRequest* request,
+                                                  topos::v1::RecognizeResponse* response) {
+  return RunUnary(context, "Recognize", [this, request, response]() -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->map(), "map"));
+    if (request->frames_size() == 0 || request->frames_size() > env_->limits.max_recognize_frames) {
+      return InvalidField(
+          "frames", absl::StrCat("must hold 1 to ", env_->limits.max_recognize_frames, " frames"));
+    }
+    TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(map_id));
+    std::vector<uint64_t> ids;
+    std::vector<std::vector<float>> descriptors;
+    for (int i = 0; i < request->frames_size(); ++i) {
+      TOPOS_ASSIGN_OR_RETURN(FrameFeatures features,
+                             DescribeFrame(request->frames(i), runtime->extractor(), env_->decoder,
+                                           absl::StrCat("frames[", i, "]"), env_->metrics));
+      ids.push_back(request->frames(i).sequence_number());
+      descriptors.push_back(std::move(features.descriptor));
+    }
+    TOPOS_ASSIGN_OR_RETURN(
+        DetectedPlace place,
+        PlaceFromDescriptors(std::move(ids), std::move(descriptors),
+                             runtime->settings().detector.max_outlier_cluster_size));
+    TOPOS_ASSIGN_OR_RETURN(Recognition recognition, runtime->Recognize(place));
+    response->set_recognized(recognition.recognized);
+    if (recognition.recognized) response->set_place(runtime->PlaceName(recognition.place_id));
+    response->set_place_subplace_index(recognition.recognized ? recognition.subplace : -1);
+    response->set_score(recognition.score);
+    for (size_t i = 0; i < place.subplaces.size(); ++i) {
+      auto* subplace = response->add_query_subplaces();
+      subplace->set_index(static_cast<int>(i));
+      for (int member : place.subplaces[i].members) {
+        subplace->add_sequence_numbers(place.frame_ids[member]);
+      }
+    }
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* ToposService::ListPlaces(grpc::CallbackServerContext* context,
+                                                   const topos::v1::ListPlacesRequest* request,
+                                                   topos::v1::ListPlacesResponse* response) {
+  return RunUnary(context, "ListPlaces", [this, request, response]() -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->parent(), "parent"));
+    TOPOS_ASSIGN_OR_RETURN(int page_size, ResolvePageSize(request->page_size(), "page_size"));
+    uint64_t after = 0;
+    if (!request->page_token().empty()) {
+      const std::string& token = request->page_token();
+      if (token.rfind(kPlaceTokenPrefix, 0) != 0 || !absl::SimpleAtoi(token.substr(2), &after)) {
+        return InvalidField("page_token", "is not a token from ListPlaces");
+      }
+    }
+    TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(map_id));
+    const topos::v1::PlaceView view = request->view() == topos::v1::PLACE_VIEW_FULL
+                                          ? topos::v1::PLACE_VIEW_FULL
+                                          : topos::v1::PLACE_VIEW_BASIC;
+    std::vector<topos::v1::Place> places = runtime->ListPlaces(after, page_size + 1, view);
+    const bool more = static_cast<int>(places.size()) > page_size;
+    if (more) places.resize(page_size);
+    for (auto& place : places) *response->add_places() = std::move(place);
+    if (more) {
+      const std::string& last = response->places(response->places_size() - 1).name();
+      response->set_next_page_token(
+          absl::StrCat(kPlaceTokenPrefix, last.substr(last.rfind('/') + 1)));
+    }
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* ToposService::GetPlace(grpc::CallbackServerContext* context,
+                                                 const topos::v1::GetPlaceRequest* request,
+                                                 topos::v1::Place* response) {
+  return RunUnary(context, "GetPlace", [this, request, response]() -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(auto parsed, ParsePlaceName(request->name(), "name"));
+    TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(parsed.first));
+    const topos::v1::PlaceView view = request->view() == topos::v1::PLACE_VIEW_BASIC
+                                          ? topos::v1::PLACE_VIEW_BASIC
+                                          : topos::v1::PLACE_VIEW_FULL;
+    TOPOS_ASSIGN_OR_RETURN(*response, runtime->GetPlace(parsed.second, view));
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerWriteReactor<topos::v1::NavigateEvent>* ToposService::WatchMap(
+    grpc::CallbackServerContext* context, const topos::v1::WatchMapRequest* request) {
+  return new WatchMapReactor(env_, context, request);
+}
+
+grpc::ServerWriteReactor<topos::v1::MapArchiveChunk>* ToposService::ExportMap(
+    grpc::CallbackServerContext* context, const topos::v1::ExportMapRequest* request) {
+  return new ExportMapReactor(env_, context, request);
+}
+
+grpc::ServerReadReactor<topos::v1::ImportMapRequest>* ToposService::ImportMap(
+    grpc::CallbackServerContext* context, topos::v1::Map* response) {
+  return new ImportMapReactor(env_, context, response);
+}
+
+}  // namespace topos::server
