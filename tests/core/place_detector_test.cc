@@ -726,15 +726,18 @@ TEST(PlaceDetectorRealDataTest, GardensPointDayInvariants) {
         }
       }
     }
-    if (run == 0) continue;
-    // With thresholds from the data, the stream is cut into several places.
-    EXPECT_GE(out.places.size(), 2u);
-    std::printf("GardensPoint day_right: %zu places, sizes:", out.places.size());
+    std::printf("GardensPoint day_right, %s thresholds (tau_kappa %.3g, tau_kappaHue %.3g): "
+                "%zu places, sizes:",
+                run == 0 ? "default" : "data-derived", o.intensity_coherency_threshold,
+                o.hue_coherency_threshold, out.places.size());
     for (const DetectedPlace& p : out.places) {
       std::printf(" %zu(%zu subplaces)", p.frame_ids.size(), p.subplaces.size());
     }
-    std::printf("; tau_kappa %.3g, tau_kappaHue %.3g\n", options.intensity_coherency_threshold,
-                options.hue_coherency_threshold);
+    std::printf("\n");
+    // With thresholds from the data, the stream is cut into several places.
+    if (run == 1) {
+      EXPECT_GE(out.places.size(), 2u);
+    }
   }
 }
 
