@@ -1,0 +1,120 @@
+#include "tests/server/navigate_test_util.h"
+
+#include <cmath>
+#include <random>
+#include <thread>
+
+#include "core/frame_features.h"
+
+namespace topos::testing {
+
+server::ServerOptions LoopbackOptions(const std::string& data_dir) {
+  server::ServerOptions options;
+  options.listen = "127.0.0.1:0";
+  options.data_dir = data_dir;
+  options.worker_threads = 2;
+  options.max_message_bytes = 1 << 20;
+  options.drain_grace_ms = 500;
+  options.limits.max_image_pixels = 4 << 20;
+  options.limits.session.checkpoint_interval = 4;
+  return options;
+}
+
+std::unique_ptr<topos::v1::Topos::Stub> Connect(int port) {
+  grpc::ChannelArguments args;
+  args.SetMaxSendMessageSize(8 << 20);
+  auto channel = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port),
+                                           grpc::InsecureChannelCredentials(), args);
+  return topos::v1::Topos::NewStub(channel);
+}
+
+topos::v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint) {
+  std::mt19937 rng(static_cast<uint32_t>(place * 7919 + frame * 104729 + 17));
+  std::uniform_real_distribution<float> noise(-0.02f, 0.02f);
+  std::uniform_real_distribution<float> wild(0.2f, 8.0f);
+  topos::v1::Descriptor d;
+  d.set_config_fingerprint(fingerprint);
+  d.set_value_mean(0.5f);
+  d.set_value_variance(0.05f);
+  d.set_has_hue(true);
+  for (int i = 0; i < kBubbleDescriptorLength; ++i) {
+    float v;
+    if (place < 0) {
+      v = wild(rng);
+    } else {
+      v = 2.0f + 1.5f * (1.0f + std::sin(0.37f * i * (place + 1) + place)) + noise(rng);
+    }
+    d.add_values(v);
+  }
+  return d;
+}
+
+std::vector<topos::v1::Frame> SyntheticRun(const std::vector<int>& places, int frames_per_place,
+                                           int transition, uint64_t fingerprint,
+                                           uint64_t first_sequence) {
+  std::vector<topos::v1::Frame> frames;
+  uint64_t sequence = first_sequence;
+  int transition_frame = static_cast<int>(first_sequence) * 1000;
+  for (int place : places) {
+    for (int i = 0; i < frames_per_place; ++i) {
+      topos::v1::Frame frame;
+      frame.set_sequence_number(sequence++);
+      *frame.mutable_precomputed_descriptor() =
+          SyntheticDescriptor(place, static_cast<int>(sequence), fingerprint);
+      frames.push_back(std::move(frame));
+    }
+    for (int i = 0; i < transition; ++i) {
+      topos::v1::Frame frame;
+      frame.set_sequence_number(sequence++);
+      *frame.mutable_precomputed_descriptor() =
+          SyntheticDescriptor(-1, transition_frame++, fingerprint);
+      frames.push_back(std::move(frame));
+    }
+  }
+  return frames;
+}
+
+int SessionResult::Count(topos::v1::NavigateEvent::EventCase kind) const {
+  int count = 0;
+  for (const auto& event : events) count += event.event_case() == kind;
+  return count;
+}
+
+SessionResult RunRequests(topos::v1::Topos::Stub* stub,
+                          const std::vector<topos::v1::NavigateRequest>& requests) {
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  auto stream = stub->Navigate(&context);
+  SessionResult result;
+  std::thread reader([&] {
+    topos::v1::NavigateEvent event;
+    while (stream->Read(&event)) result.events.push_back(event);
+  });
+  for (const auto& request : requests) {
+    if (!stream->Write(request)) break;
+  }
+  stream->WritesDone();
+  reader.join();
+  result.status = stream->Finish();
+  return result;
+}
+
+SessionResult RunSession(topos::v1::Topos::Stub* stub, const topos::v1::OpenSession& open,
+                         const std::vector<topos::v1::Frame>& frames) {
+  std::vector<topos::v1::NavigateRequest> requests(1);
+  *requests[0].mutable_open() = open;
+  for (const auto& frame : frames) {
+    requests.emplace_back();
+    *requests.back().mutable_frame() = frame;
+  }
+  return RunRequests(stub, requests);
+}
+
+topos::v1::OpenSession OpenFor(const std::string& map, const std::string& robot) {
+  topos::v1::OpenSession open;
+  open.set_map(map);
+  open.set_robot_id(robot);
+  return open;
+}
+
+}  // namespace topos::testing

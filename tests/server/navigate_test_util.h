@@ -1,0 +1,53 @@
+// Helpers for the loopback gRPC tests of the server: a ToposServer in a
+// scratch directory, synthetic descriptor streams, and a Navigate client.
+#ifndef TOPOS_TESTS_SERVER_NAVIGATE_TEST_UTIL_H_
+#define TOPOS_TESTS_SERVER_NAVIGATE_TEST_UTIL_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "grpcpp/grpcpp.h"
+#include "server/topos_server.h"
+#include "topos/v1/topos_service.grpc.pb.h"
+
+namespace topos::testing {
+
+// Options for a server on 127.0.0.1:0 storing in `data_dir`, with a 1 MiB
+// message limit (so oversized messages are cheap to make) and 2 workers.
+server::ServerOptions LoopbackOptions(const std::string& data_dir);
+
+std::unique_ptr<topos::v1::Topos::Stub> Connect(int port);
+
+// A synthetic descriptor: frames of the same `place` are near-identical
+// (coherent), frames of different places or transitions (place < 0) are far
+// apart (incoherent). Deterministic in (place, frame).
+topos::v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint);
+
+// Frames: for each place id in `places`, `frames_per_place` frames of it
+// followed by `transition` transition frames; sequence numbers from
+// `first_sequence`.
+std::vector<topos::v1::Frame> SyntheticRun(const std::vector<int>& places, int frames_per_place,
+                                           int transition, uint64_t fingerprint,
+                                           uint64_t first_sequence = 1);
+
+struct SessionResult {
+  std::vector<topos::v1::NavigateEvent> events;
+  grpc::Status status;
+  int Count(topos::v1::NavigateEvent::EventCase kind) const;
+};
+
+// Opens a session, sends `frames`, half-closes, reads every event.
+SessionResult RunSession(topos::v1::Topos::Stub* stub, const topos::v1::OpenSession& open,
+                         const std::vector<topos::v1::Frame>& frames);
+
+// Sends raw requests (no automatic open), half-closes, reads every event.
+SessionResult RunRequests(topos::v1::Topos::Stub* stub,
+                          const std::vector<topos::v1::NavigateRequest>& requests);
+
+topos::v1::OpenSession OpenFor(const std::string& map, const std::string& robot);
+
+}  // namespace topos::testing
+
+#endif  // TOPOS_TESTS_SERVER_NAVIGATE_TEST_UTIL_H_

@@ -1,0 +1,551 @@
+// The server over real loopback gRPC, with a real RocksDB in a scratch
+// directory.
+#include "server/topos_server.h"
+
+#include <chrono>
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <thread>
+
+#include "google/protobuf/util/message_differencer.h"
+#include "grpcpp/generic/generic_stub.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "opencv2/imgcodecs.hpp"
+#include "tests/server/navigate_test_util.h"
+#include "tests/support/test_data.h"
+
+namespace topos::testing {
+namespace {
+
+using topos::v1::NavigateEvent;
+
+class ToposServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override { Start(); }
+  void TearDown() override { server_.reset(); }
+
+  void Start() {
+    auto server = server::ToposServer::Start(LoopbackOptions((dir_.path() / "db").string()));
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+    stub_ = Connect(server_->port());
+  }
+  void Restart() {
+    server_->Shutdown();
+    server_.reset();
+    Start();
+  }
+
+  topos::v1::Map CreateMap(const std::string& id) {
+    grpc::ClientContext context;
+    topos::v1::CreateMapRequest request;
+    request.set_map_id(id);
+    request.mutable_map()->set_display_name("test " + id);
+    topos::v1::Map map;
+    grpc::Status status = stub_->CreateMap(&context, request, &map);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    return map;
+  }
+
+  grpc::Status GetMap(const std::string& name, topos::v1::Map* map = nullptr) {
+    grpc::ClientContext context;
+    topos::v1::GetMapRequest request;
+    request.set_name(name);
+    topos::v1::Map ignored;
+    return stub_->GetMap(&context, request, map != nullptr ? map : &ignored);
+  }
+
+  std::vector<topos::v1::Place> ListAllPlaces(const std::string& map) {
+    std::vector<topos::v1::Place> places;
+    std::string token;
+    do {
+      grpc::ClientContext context;
+      topos::v1::ListPlacesRequest request;
+      request.set_parent(map);
+      request.set_page_size(2);
+      request.set_page_token(token);
+      topos::v1::ListPlacesResponse response;
+      grpc::Status status = stub_->ListPlaces(&context, request, &response);
+      EXPECT_TRUE(status.ok()) << status.error_message();
+      if (!status.ok()) break;
+      places.insert(places.end(), response.places().begin(), response.places().end());
+      token = response.next_page_token();
+    } while (!token.empty());
+    return places;
+  }
+
+  topos::v1::RecognizeResponse Recognize(const std::string& map,
+                                         const std::vector<topos::v1::Frame>& frames) {
+    grpc::ClientContext context;
+    topos::v1::RecognizeRequest request;
+    request.set_map(map);
+    for (const auto& frame : frames) *request.add_frames() = frame;
+    topos::v1::RecognizeResponse response;
+    grpc::Status status = stub_->Recognize(&context, request, &response);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    return response;
+  }
+
+  ScratchDir dir_;
+  std::unique_ptr<server::ToposServer> server_;
+  std::unique_ptr<topos::v1::Topos::Stub> stub_;
+};
+
+TEST_F(ToposServerTest, HealthIsServing) {
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()),
+                                     grpc::InsecureChannelCredentials());
+  grpc::GenericStub generic(channel);
+  grpc::ClientContext context;
+  // grpc.health.v1.HealthCheckRequest{service: ""} is the empty message.
+  grpc::ByteBuffer request, response;
+  grpc::Slice empty("");
+  request = grpc::ByteBuffer(&empty, 1);
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  grpc::Status status;
+  generic.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request,
+                    &response, [&](grpc::Status s) {
+                      std::lock_guard<std::mutex> lock(mu);
+                      status = s;
+                      done = true;
+                      cv.notify_one();
+                    });
+  std::unique_lock<std::mutex> lock(mu);
+  cv.wait(lock, [&] { return done; });
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(response.Dump(&slices).ok());
+  std::string bytes;
+  for (auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  EXPECT_EQ(bytes, std::string("\x08\x01", 2)) << "status: SERVING";
+}
+
+TEST_F(ToposServerTest, MapCrudAndPagination) {
+  for (const char* id : {"echo", "alpha", "delta", "bravo", "charlie"}) CreateMap(id);
+
+  std::vector<std::string> names;
+  std::string token;
+  int pages = 0;
+  do {
+    grpc::ClientContext context;
+    topos::v1::ListMapsRequest request;
+    request.set_page_size(2);
+    request.set_page_token(token);
+    topos::v1::ListMapsResponse response;
+    ASSERT_TRUE(stub_->ListMaps(&context, request, &response).ok());
+    for (const auto& map : response.maps()) names.push_back(map.name());
+    token = response.next_page_token();
+    ++pages;
+  } while (!token.empty());
+  EXPECT_EQ(pages, 3);
+  EXPECT_EQ(names, (std::vector<std::string>{"maps/alpha", "maps/bravo", "maps/charlie",
+                                             "maps/delta", "maps/echo"}));
+
+  topos::v1::Map got;
+  ASSERT_TRUE(GetMap("maps/bravo", &got).ok());
+  EXPECT_EQ(got.display_name(), "test bravo");
+  EXPECT_NE(got.descriptor_fingerprint(), 0u);
+  EXPECT_TRUE(got.config().detector().has_min_place_frames()) << "config stored resolved";
+
+  {
+    grpc::ClientContext context;
+    topos::v1::DeleteMapRequest request;
+    request.set_name("maps/bravo");
+    topos::v1::DeleteMapResponse response;
+    ASSERT_TRUE(stub_->DeleteMap(&context, request, &response).ok());
+  }
+  EXPECT_EQ(GetMap("maps/bravo").error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(GetMap("bravo").error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  grpc::ClientContext context;
+  topos::v1::ListMapsRequest bad;
+  bad.set_page_size(-1);
+  topos::v1::ListMapsResponse response;
+  EXPECT_EQ(stub_->ListMaps(&context, bad, &response).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  grpc::ClientContext context2;
+  bad.set_page_size(1);
+  bad.set_page_token("forged");
+  EXPECT_EQ(stub_->ListMaps(&context2, bad, &response).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST_F(ToposServerTest, CreateMapValidatesAndIsIdempotent) {
+  topos::v1::CreateMapRequest request;
+  request.set_map_id("robots-lab");
+  request.set_request_id("7f0c3a");
+  topos::v1::Map first, second, third;
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub_->CreateMap(&context, request, &first).ok());
+  }
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub_->CreateMap(&context, request, &second).ok()) << "retry with the same id";
+  }
+  EXPECT_EQ(first.SerializeAsString(), second.SerializeAsString());
+  request.clear_request_id();
+  {
+    grpc::ClientContext context;
+    EXPECT_EQ(stub_->CreateMap(&context, request, &third).error_code(),
+              grpc::StatusCode::ALREADY_EXISTS);
+  }
+  for (const char* bad_id : {"", "Upper", "9starts-with-digit", "has/slash"}) {
+    grpc::ClientContext context;
+    request.set_map_id(bad_id);
+    grpc::Status status = stub_->CreateMap(&context, request, &third);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << bad_id;
+    EXPECT_NE(status.error_message().find("map_id"), std::string::npos);
+  }
+  grpc::ClientContext context;
+  request.set_map_id("bad-config");
+  request.mutable_map()->mutable_config()->mutable_detector()->set_min_place_frames(0);
+  grpc::Status status = stub_->CreateMap(&context, request, &third);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("map.config.detector"), std::string::npos)
+      << status.error_message();
+}
+
+TEST_F(ToposServerTest, NavigateLearnsPlaces) {
+  const topos::v1::Map map = CreateMap("campus");
+  const auto frames = SyntheticRun({0, 1, 2, 3}, 20, 6, map.descriptor_fingerprint());
+  SessionResult result = RunSession(stub_.get(), OpenFor(map.name(), "robot-a"), frames);
+  ASSERT_TRUE(result.status.ok()) << result.status.error_message();
+  ASSERT_FALSE(result.events.empty());
+  EXPECT_TRUE(result.events.front().has_session_opened());
+  EXPECT_FALSE(result.events.front().session_opened().resume_token().empty());
+  EXPECT_EQ(result.Count(NavigateEvent::kFrameResult), static_cast<int>(frames.size()));
+  EXPECT_EQ(result.Count(NavigateEvent::kFrameError), 0);
+  // Four runs of coherent frames separated by transitions: four places (the
+  // last one closes when the stream half-closes).
+  EXPECT_EQ(result.Count(NavigateEvent::kPlaceDetected), 4);
+  const int learned = result.Count(NavigateEvent::kPlaceLearned);
+  EXPECT_GE(learned, 3) << "the first three places are always learned";
+  EXPECT_EQ(learned + result.Count(NavigateEvent::kPlaceRecognized), 4);
+  uint64_t last_ack = 0;
+  for (const auto& event : result.events) {
+    if (!event.has_acknowledgement()) continue;
+    EXPECT_GE(event.acknowledgement().sequence_number(), last_ack);
+    last_ack = event.acknowledgement().sequence_number();
+  }
+  EXPECT_EQ(last_ack, frames.back().sequence_number());
+
+  const auto places = ListAllPlaces(map.name());
+  ASSERT_EQ(static_cast<int>(places.size()), learned);
+  grpc::ClientContext context;
+  topos::v1::GetPlaceRequest request;
+  request.set_name(places[0].name());
+  topos::v1::Place place;
+  ASSERT_TRUE(stub_->GetPlace(&context, request, &place).ok());
+  EXPECT_EQ(place.contributing_robots_size(), 1);
+  EXPECT_EQ(place.contributing_robots(0), "robot-a");
+  EXPECT_GE(place.member_count(), 15);
+  EXPECT_EQ(place.members_size(), place.member_count());
+  EXPECT_EQ(place.mean_size(), 600);
+  topos::v1::Map updated;
+  ASSERT_TRUE(GetMap(map.name(), &updated).ok());
+  EXPECT_EQ(updated.place_count(), learned);
+  EXPECT_EQ(updated.frame_count(), static_cast<int64_t>(frames.size()));
+}
+
+TEST_F(ToposServerTest, BadFramesAreFrameErrorsAndTheStreamGoesOn) {
+  const topos::v1::Map map = CreateMap("bad-frames");
+  const uint64_t fp = map.descriptor_fingerprint();
+  std::vector<topos::v1::Frame> frames;
+  auto add = [&](auto fill) {
+    topos::v1::Frame frame;
+    frame.set_sequence_number(frames.size() + 1);
+    fill(&frame);
+    frames.push_back(frame);
+  };
+  cv::Mat image(48, 64, CV_8UC3, cv::Scalar(10, 100, 200));
+  std::vector<uchar> jpeg;
+  cv::imencode(".jpg", image, jpeg);
+  add([](topos::v1::Frame* f) {  // 1: garbage bytes
+    f->mutable_encoded_image()->set_data("definitely not an image");
+    f->mutable_encoded_image()->set_width(64);
+    f->mutable_encoded_image()->set_height(48);
+  });
+  add([&](topos::v1::Frame* f) {  // 2: truncated JPEG
+    f->mutable_encoded_image()->set_data(std::string(jpeg.begin(), jpeg.begin() + jpeg.size() / 2));
+    f->mutable_encoded_image()->set_width(64);
+    f->mutable_encoded_image()->set_height(48);
+  });
+  add([](topos::v1::Frame* f) {  // 3: a PNG header claiming 100000 x 100000
+    std::string png("\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR\0\x01\x86\xa0\0\x01\x86\xa0\x08\x02\0\0\0",
+                    29);
+    png += std::string(4, '\0') + std::string("\0\0\0\0IEND\xae\x42\x60\x82", 12);
+    f->mutable_encoded_image()->set_data(png);
+    f->mutable_encoded_image()->set_width(100000);
+    f->mutable_encoded_image()->set_height(100000);
+  });
+  add([&](topos::v1::Frame* f) {  // 4: descriptor of the wrong length
+    *f->mutable_precomputed_descriptor() = SyntheticDescriptor(0, 1, fp);
+    f->mutable_precomputed_descriptor()->mutable_values()->RemoveLast();
+  });
+  add([&](topos::v1::Frame* f) {  // 5: descriptor of another configuration
+    *f->mutable_precomputed_descriptor() = SyntheticDescriptor(0, 1, fp ^ 1);
+  });
+  add([](topos::v1::Frame*) {});  // 6: no content
+  add([&](topos::v1::Frame* f) {  // 7: a good frame
+    *f->mutable_precomputed_descriptor() = SyntheticDescriptor(0, 1, fp);
+  });
+  add([&](topos::v1::Frame* f) {  // 8: a good JPEG
+    f->mutable_encoded_image()->set_data(std::string(jpeg.begin(), jpeg.end()));
+    f->mutable_encoded_image()->set_width(64);
+    f->mutable_encoded_image()->set_height(48);
+  });
+
+  SessionResult result = RunSession(stub_.get(), OpenFor(map.name(), "robot-b"), frames);
+  ASSERT_TRUE(result.status.ok()) << result.status.error_message();
+  std::map<uint64_t, topos::v1::FrameError> errors;
+  std::set<uint64_t> results;
+  for (const auto& event : result.events) {
+    if (event.has_frame_error())
+      errors[event.frame_error().sequence_number()] = event.frame_error();
+    if (event.has_frame_result()) results.insert(event.frame_result().sequence_number());
+  }
+  const int kInvalid = static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT);
+  ASSERT_EQ(errors.size(), 6u);
+  EXPECT_EQ(errors[1].code(), kInvalid);
+  EXPECT_EQ(errors[1].field(), "frame.encoded_image.data");
+  EXPECT_EQ(errors[2].code(), kInvalid);
+  EXPECT_NE(errors[2].message().find("truncated"), std::string::npos) << errors[2].message();
+  EXPECT_EQ(errors[3].code(), static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED));
+  EXPECT_EQ(errors[4].field(), "frame.precomputed_descriptor.values");
+  EXPECT_EQ(errors[5].field(), "frame.precomputed_descriptor.config_fingerprint");
+  EXPECT_EQ(errors[6].field(), "frame.content");
+  EXPECT_EQ(results, (std::set<uint64_t>{7, 8})) << "good frames after bad ones still processed";
+}
+
+TEST_F(ToposServerTest, SessionLevelErrorsEndTheStreamAndTheServerStillServes) {
+  const topos::v1::Map map = CreateMap("still-serving");
+  SessionResult unknown = RunSession(stub_.get(), OpenFor("maps/nowhere", "r"), {});
+  EXPECT_EQ(unknown.status.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_TRUE(GetMap(map.name()).ok());
+
+  SessionResult bad_robot = RunSession(stub_.get(), OpenFor(map.name(), "no spaces!"), {});
+  EXPECT_EQ(bad_robot.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  std::vector<topos::v1::NavigateRequest> frame_first(1);
+  frame_first[0].mutable_frame()->set_sequence_number(1);
+  SessionResult no_open = RunRequests(stub_.get(), frame_first);
+  EXPECT_EQ(no_open.status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_TRUE(GetMap(map.name()).ok());
+
+  topos::v1::Frame huge;
+  huge.set_sequence_number(1);
+  huge.mutable_encoded_image()->set_data(std::string(2 << 20, 'x'));  // > 1 MiB limit
+  SessionResult oversized = RunSession(stub_.get(), OpenFor(map.name(), "r"), {huge});
+  EXPECT_EQ(oversized.status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED)
+      << oversized.status.error_message();
+  EXPECT_TRUE(GetMap(map.name()).ok());
+}
+
+TEST_F(ToposServerTest, ResumedSessionSkipsProcessedFramesAndContinuesThePlace) {
+  const topos::v1::Map map = CreateMap("resume");
+  const auto frames = SyntheticRun({0, 1}, 20, 6, map.descriptor_fingerprint());
+  const size_t cut = 30;  // inside the second place
+  std::string token;
+  {
+    grpc::ClientContext context;
+    auto stream = stub_->Navigate(&context);
+    topos::v1::NavigateRequest open;
+    *open.mutable_open() = OpenFor(map.name(), "robot-r");
+    ASSERT_TRUE(stream->Write(open));
+    for (size_t i = 0; i < cut; ++i) {
+      topos::v1::NavigateRequest request;
+      *request.mutable_frame() = frames[i];
+      ASSERT_TRUE(stream->Write(request));
+    }
+    // Read until the last frame's result, then drop the connection.
+    NavigateEvent event;
+    while (stream->Read(&event)) {
+      if (event.has_session_opened()) token = event.session_opened().resume_token();
+      if (event.has_frame_result() && event.frame_result().sequence_number() == cut) break;
+    }
+    context.TryCancel();
+    stream->Finish().IgnoreError();
+  }
+  ASSERT_FALSE(token.empty());
+
+  topos::v1::OpenSession resume = OpenFor(map.name(), "robot-r");
+  resume.set_resume_token(token);
+  // Resend from a little before the cut, as a robot unsure of the last ack.
+  std::vector<topos::v1::Frame> rest(frames.begin() + cut - 5, frames.end());
+  SessionResult result;
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    result = RunSession(stub_.get(), resume, rest);
+    if (result.status.error_code() != grpc::StatusCode::ABORTED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // old stream still closing
+  }
+  ASSERT_TRUE(result.status.ok()) << result.status.error_message();
+  ASSERT_TRUE(result.events.front().has_session_opened());
+  EXPECT_TRUE(result.events.front().session_opened().resumed());
+  EXPECT_EQ(result.events.front().session_opened().last_processed_sequence_number(), cut);
+  int duplicates = 0;
+  for (const auto& event : result.events) {
+    duplicates += event.has_frame_result() &&
+                  event.frame_result().status() == topos::v1::FRAME_STATUS_DUPLICATE;
+  }
+  EXPECT_EQ(duplicates, 5);
+  // The second place was cut in two streams but is one place.
+  EXPECT_EQ(result.Count(NavigateEvent::kPlaceDetected), 1);
+  topos::v1::Map updated;
+  ASSERT_TRUE(GetMap(map.name(), &updated).ok());
+  EXPECT_EQ(updated.frame_count(), static_cast<int64_t>(frames.size())) << "no frame counted twice";
+
+  topos::v1::OpenSession forged = resume;
+  forged.set_resume_token(token.substr(0, token.find('.')) + ".0000");
+  EXPECT_EQ(RunSession(stub_.get(), forged, {}).status.error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+}
+
+TEST_F(ToposServerTest, RestartRestoresTheMapAndItsDecisions) {
+  const topos::v1::Map map = CreateMap("durable");
+  const uint64_t fp = map.descriptor_fingerprint();
+  SessionResult run = RunSession(stub_.get(), OpenFor(map.name(), "robot-a"),
+                                 SyntheticRun({0, 1, 2, 3}, 20, 6, fp));
+  ASSERT_TRUE(run.status.ok()) << run.status.error_message();
+  // Queries: a revisit of place 2 and an unseen place.
+  const auto revisit = SyntheticRun({2}, 12, 0, fp, 5000);
+  const auto unseen = SyntheticRun({9}, 12, 0, fp, 6000);
+  const auto before_revisit = Recognize(map.name(), revisit);
+  const auto before_unseen = Recognize(map.name(), unseen);
+  const auto places_before = ListAllPlaces(map.name());
+  ASSERT_FALSE(places_before.empty());
+
+  Restart();
+
+  using google::protobuf::util::MessageDifferencer;
+  EXPECT_TRUE(MessageDifferencer::Equals(Recognize(map.name(), revisit), before_revisit))
+      << before_revisit.DebugString();
+  EXPECT_TRUE(MessageDifferencer::Equals(Recognize(map.name(), unseen), before_unseen));
+  const auto places_after = ListAllPlaces(map.name());
+  ASSERT_EQ(places_after.size(), places_before.size());
+  for (size_t i = 0; i < places_after.size(); ++i) {
+    EXPECT_TRUE(MessageDifferencer::Equals(places_after[i], places_before[i])) << i;
+  }
+  // And it keeps learning after the restart.
+  SessionResult more =
+      RunSession(stub_.get(), OpenFor(map.name(), "robot-b"), SyntheticRun({5, 6}, 20, 6, fp));
+  ASSERT_TRUE(more.status.ok()) << more.status.error_message();
+  EXPECT_EQ(more.Count(NavigateEvent::kPlaceDetected), 2);
+}
+
+TEST_F(ToposServerTest, ExportImportRoundTripAndChecksum) {
+  const topos::v1::Map map = CreateMap("origin");
+  ASSERT_TRUE(RunSession(stub_.get(), OpenFor(map.name(), "robot-a"),
+                         SyntheticRun({0, 1, 2}, 20, 6, map.descriptor_fingerprint()))
+                  .status.ok());
+  std::vector<topos::v1::MapArchiveChunk> chunks;
+  {
+    grpc::ClientContext context;
+    topos::v1::ExportMapRequest request;
+    request.set_name(map.name());
+    auto reader = stub_->ExportMap(&context, request);
+    topos::v1::MapArchiveChunk chunk;
+    while (reader->Read(&chunk)) chunks.push_back(chunk);
+    ASSERT_TRUE(reader->Finish().ok());
+  }
+  ASSERT_GE(chunks.size(), 3u);
+  EXPECT_TRUE(chunks.front().has_header());
+  EXPECT_TRUE(chunks.back().has_trailer());
+
+  auto import = [&](const std::string& id, std::vector<topos::v1::MapArchiveChunk> parts,
+                    topos::v1::Map* out) {
+    grpc::ClientContext context;
+    auto writer = stub_->ImportMap(&context, out);
+    topos::v1::ImportMapRequest target;
+    target.mutable_target()->set_map_id(id);
+    writer->Write(target);
+    for (const auto& part : parts) {
+      topos::v1::ImportMapRequest request;
+      *request.mutable_chunk() = part;
+      if (!writer->Write(request)) break;
+    }
+    writer->WritesDone();
+    return writer->Finish();
+  };
+  topos::v1::Map copy;
+  grpc::Status imported = import("copy", chunks, &copy);
+  ASSERT_TRUE(imported.ok()) << imported.error_message();
+  EXPECT_EQ(copy.name(), "maps/copy");
+  const auto original_places = ListAllPlaces(map.name());
+  const auto copied_places = ListAllPlaces("maps/copy");
+  ASSERT_EQ(copied_places.size(), original_places.size());
+  EXPECT_EQ(copy.place_count(), static_cast<int64_t>(original_places.size()));
+
+  auto corrupt = chunks;
+  corrupt.back().mutable_trailer()->set_crc32c(chunks.back().trailer().crc32c() ^ 1);
+  topos::v1::Map ignored;
+  EXPECT_EQ(import("corrupt", corrupt, &ignored).error_code(), grpc::StatusCode::DATA_LOSS);
+  EXPECT_EQ(GetMap("maps/corrupt").error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(import("copy", chunks, &ignored).error_code(), grpc::StatusCode::ALREADY_EXISTS);
+}
+
+TEST_F(ToposServerTest, WatchMapSeesAnotherRobotsPlaces) {
+  const topos::v1::Map map = CreateMap("watched");
+  grpc::ClientContext watch_context;
+  topos::v1::WatchMapRequest watch;
+  watch.set_map(map.name());
+  auto watcher = stub_->WatchMap(&watch_context, watch);
+  // WatchMap registers asynchronously; wait for the stream to be set up by
+  // sending a first place and retrying until an event arrives.
+  std::vector<NavigateEvent> seen;
+  std::thread reader([&] {
+    NavigateEvent event;
+    while (watcher->Read(&event)) {
+      seen.push_back(event);
+      if (event.has_place_learned()) break;
+    }
+  });
+  const auto frames = SyntheticRun({0, 1}, 20, 6, map.descriptor_fingerprint());
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    RunSession(stub_.get(), OpenFor(map.name(), "robot-w"), frames);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    bool done = false;
+    for (const auto& event : seen) done |= event.has_place_learned();
+    if (done) break;
+  }
+  watch_context.TryCancel();
+  reader.join();
+  watcher->Finish().IgnoreError();
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.back().robot_id(), "robot-w");
+  EXPECT_EQ(seen.back().map(), map.name());
+}
+
+TEST_F(ToposServerTest, GardensPointFramesEndToEnd) {
+  TOPOS_REQUIRE_GARDENS_POINT(gp);
+  const topos::v1::Map map = CreateMap("gardens-point");
+  const auto files = ListImages(gp / "day_right");
+  ASSERT_GE(files.size(), 40u);
+  std::vector<topos::v1::Frame> frames;
+  for (size_t i = 0; i < 40; ++i) {
+    std::ifstream in(files[i], std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    topos::v1::Frame frame;
+    frame.set_sequence_number(i + 1);
+    frame.mutable_encoded_image()->set_data(bytes);
+    frame.mutable_encoded_image()->set_width(960);
+    frame.mutable_encoded_image()->set_height(540);
+    frames.push_back(std::move(frame));
+  }
+  SessionResult result = RunSession(stub_.get(), OpenFor(map.name(), "walker"), frames);
+  ASSERT_TRUE(result.status.ok()) << result.status.error_message();
+  EXPECT_EQ(result.Count(NavigateEvent::kFrameError), 0);
+  EXPECT_EQ(result.Count(NavigateEvent::kFrameResult), 40);
+  int informative = 0;
+  for (const auto& event : result.events) {
+    informative += event.has_frame_result() &&
+                   event.frame_result().status() != topos::v1::FRAME_STATUS_UNINFORMATIVE;
+  }
+  EXPECT_GT(informative, 30) << "daylight frames are informative";
+}
+
+}  // namespace
+}  // namespace topos::testing
