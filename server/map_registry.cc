@@ -96,10 +96,7 @@ absl::Status MapRegistry::Delete(const std::string& map_id) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (auto it = runtimes_.find(map_id); it != runtimes_.end()) {
-      if (it->second->attached_sessions() > 0) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("map ", map_id, " has robots navigating it; end their sessions first"));
-      }
+      TOPOS_RETURN_IF_ERROR(it->second->MarkDeletedIfIdle());
       runtimes_.erase(it);
     }
   }

@@ -318,9 +318,24 @@ absl::StatusOr<topos::v1::MapArchive> MapRuntime::Export() const {
   return store_->ExportMap(map_id_);
 }
 
-bool MapRuntime::AttachSession(const std::string& session_id) {
+absl::Status MapRuntime::AttachSession(const std::string& session_id) {
   std::lock_guard<std::mutex> lock(sessions_mutex_);
-  return attached_.insert(session_id).second;
+  if (deleted_) return absl::NotFoundError(absl::StrCat("map ", map_id_, " was deleted"));
+  if (!attached_.insert(session_id).second) {
+    return absl::AbortedError(
+        "the session is attached to another stream; retry once that stream has ended");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status MapRuntime::MarkDeletedIfIdle() {
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  if (!attached_.empty()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("map ", map_id_, " has robots navigating it; end their sessions first"));
+  }
+  deleted_ = true;
+  return absl::OkStatus();
 }
 
 void MapRuntime::DetachSession(const std::string& session_id) {

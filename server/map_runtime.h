@@ -105,10 +105,14 @@ class MapRuntime {
   // Every record of the map, consistent with the memory.
   absl::StatusOr<topos::v1::MapArchive> Export() const;
 
-  // Marks a session as attached to a stream; false if it already is.
-  bool AttachSession(const std::string& session_id);
+  // Marks a session as attached to a stream. ABORTED if it already is,
+  // NOT_FOUND once the map was deleted.
+  absl::Status AttachSession(const std::string& session_id);
   void DetachSession(const std::string& session_id);
   int attached_sessions() const;
+  // For DeleteMap: FAILED_PRECONDITION while sessions are attached;
+  // otherwise no session can attach any more.
+  absl::Status MarkDeletedIfIdle();
 
   // Watchers receive every published event, on the publishing thread; they
   // must not block. Returns an id for RemoveWatcher.
@@ -143,6 +147,7 @@ class MapRuntime {
 
   mutable std::mutex sessions_mutex_;
   std::set<std::string> attached_;  // guarded by sessions_mutex_
+  bool deleted_ = false;            // guarded by sessions_mutex_
 
   mutable std::mutex watchers_mutex_;
   int next_watcher_id_ = 1;                                                       // guarded

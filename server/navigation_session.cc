@@ -110,10 +110,7 @@ absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationSession::Open(
     detector.emplace(*std::move(restored));
     record = *std::move(stored);
   }
-  if (!runtime->AttachSession(record.session_id())) {
-    return absl::AbortedError(
-        "the session is attached to another stream; retry once that stream has ended");
-  }
+  TOPOS_RETURN_IF_ERROR(runtime->AttachSession(record.session_id()));
   return std::unique_ptr<NavigationSession>(new NavigationSession(
       std::move(runtime), std::move(record), *std::move(detector), resumed, options, metrics));
 }

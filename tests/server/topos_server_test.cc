@@ -519,6 +519,66 @@ TEST_F(ToposServerTest, WatchMapSeesAnotherRobotsPlaces) {
   EXPECT_EQ(seen.back().map(), map.name());
 }
 
+TEST_F(ToposServerTest, DeleteMapRefusedWhileARobotNavigates) {
+  const topos::v1::Map map = CreateMap("busy");
+  auto delete_map = [&] {
+    grpc::ClientContext context;
+    topos::v1::DeleteMapRequest request;
+    request.set_name(map.name());
+    topos::v1::DeleteMapResponse response;
+    return stub_->DeleteMap(&context, request, &response);
+  };
+  {
+    grpc::ClientContext context;
+    auto stream = stub_->Navigate(&context);
+    topos::v1::NavigateRequest open;
+    *open.mutable_open() = OpenFor(map.name(), "robot-d");
+    ASSERT_TRUE(stream->Write(open));
+    NavigateEvent event;
+    ASSERT_TRUE(stream->Read(&event));
+    ASSERT_TRUE(event.has_session_opened());
+    EXPECT_EQ(delete_map().error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    stream->WritesDone();
+    while (stream->Read(&event)) {
+    }
+    ASSERT_TRUE(stream->Finish().ok());
+  }
+  EXPECT_TRUE(delete_map().ok());
+  EXPECT_EQ(GetMap(map.name()).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(ToposServerTest, TwoRobotsAtTheSamePlaceLearnItOnce) {
+  grpc::ClientContext context;
+  topos::v1::CreateMapRequest request;
+  request.set_map_id("shared");
+  // A permissive threshold so that synthetic revisits are recognised.
+  request.mutable_map()->mutable_config()->mutable_memory()->set_recognition_threshold(0.3);
+  topos::v1::Map map;
+  ASSERT_TRUE(stub_->CreateMap(&context, request, &map).ok());
+  const uint64_t fp = map.descriptor_fingerprint();
+  ASSERT_TRUE(
+      RunSession(stub_.get(), OpenFor(map.name(), "robot-a"), SyntheticRun({0, 1, 2}, 20, 6, fp))
+          .status.ok());
+  // Both robots now walk through place 7 at the same time.
+  SessionResult a, b;
+  std::thread ta([&] {
+    a = RunSession(stub_.get(), OpenFor(map.name(), "robot-a"), SyntheticRun({7}, 20, 0, fp, 100));
+  });
+  std::thread tb([&] {
+    b = RunSession(stub_.get(), OpenFor(map.name(), "robot-b"), SyntheticRun({7}, 20, 0, fp, 100));
+  });
+  ta.join();
+  tb.join();
+  ASSERT_TRUE(a.status.ok()) << a.status.error_message();
+  ASSERT_TRUE(b.status.ok()) << b.status.error_message();
+  EXPECT_EQ(a.Count(NavigateEvent::kPlaceDetected) + b.Count(NavigateEvent::kPlaceDetected), 2);
+  EXPECT_EQ(a.Count(NavigateEvent::kPlaceLearned) + b.Count(NavigateEvent::kPlaceLearned), 1);
+  EXPECT_EQ(a.Count(NavigateEvent::kPlaceRecognized) + b.Count(NavigateEvent::kPlaceRecognized), 1);
+  const auto places = ListAllPlaces(map.name());
+  ASSERT_EQ(places.size(), 4u);
+  EXPECT_EQ(places.back().contributing_robots_size(), 2) << places.back().ShortDebugString();
+}
+
 TEST_F(ToposServerTest, GardensPointFramesEndToEnd) {
   TOPOS_REQUIRE_GARDENS_POINT(gp);
   const topos::v1::Map map = CreateMap("gardens-point");
