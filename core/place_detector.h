@@ -49,9 +49,9 @@
 // Deviations from the original (original-system.md §2.1) and why:
 //   - Rule 6b: the original put only R + this frame back, losing the noisy
 //     window's informative frames.
-//   - Rules 2 and 7: the original cleared R whenever the window extended,
-//     discarding coherent frames; here they stay with the window, and reach
-//     the place if the window proves noisy.
+//   - Rule 7: the original cleared R whenever an incoherent frame extended
+//     the window, discarding coherent frames; here they stay with the
+//     window, and reach the place if the window proves noisy.
 //   - Rule 7: the original, on an incoherent frame exactly τ_n + 1 frames
 //     after W.end, closed the window and opened a new one (a noisy close even
 //     appended the incoherent frame to the place). Here an incoherent frame
@@ -59,7 +59,10 @@
 //     frames, after more than τ_n of them in a row, so one transition is not
 //     split in two around a single frame.
 //   - Rule 2: the original extended the window on an uninformative frame
-//     regardless of τ_n; that is kept (and rule 7 now agrees with it).
+//     regardless of τ_n; that is kept (and rule 7 now agrees with it). But it
+//     left R alone there, so coherent frames seen before a dark frame later
+//     started the next place although a transition frame followed them; here
+//     R joins the window, exactly as on an incoherent extension.
 //   - Rule 3: the original appended the first informative frame to the place
 //     even while a window was open.
 //   - χ² has an ε (core/chi_square.h), and the hue test is skipped for

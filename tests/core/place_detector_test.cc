@@ -348,6 +348,20 @@ TEST(PlaceDetectorTest, IncoherentFrameRightAfterTheGraceExtendsTheWindow) {
   }
 }
 
+TEST(PlaceDetectorTest, ReservoirJoinsTheWindowOnAnUninformativeFrame) {
+  // A 0..19, noise 20..23, B 24 (incoherent), B 25 (reservoir), dark 26
+  // (extends the window; 25 joins it), B 27 (reservoir), B 28 closes the
+  // valid window. The original kept 25 in R and started B with it.
+  RunOutput out = RunStream(
+      StreamBuilder(20).Scene(0, 20).Noise(4).Scene(1, 2).Dark(1).Scene(1, 20).Build());
+  EXPECT_EQ(out.frames[26].status, FrameStatus::kUninformative);
+  EXPECT_EQ(out.frames[27].status, FrameStatus::kCoherent);
+  EXPECT_EQ(out.frames[28].window_close, WindowClose::kValid);
+  ASSERT_EQ(out.places.size(), 2u);
+  EXPECT_EQ(out.places[0].frame_ids, Ids(0, 20));
+  EXPECT_EQ(out.places[1].frame_ids, Ids(27, 47));
+}
+
 TEST(PlaceDetectorTest, FirstFrameInsideAWindow) {
   // Dark 0..2 open a window; frame 3 (FIRST) waits in the reservoir; 4
   // closes the window (span 2 < τ_w: noisy) and the place is 3..22.
