@@ -1,0 +1,161 @@
+// Server benchmarks: image header checks and decoding, synced RocksDB
+// batches, and whole Navigate streams over loopback gRPC.
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "benchmark/benchmark.h"
+#include "core/frame_features.h"
+#include "grpcpp/grpcpp.h"
+#include "opencv2/imgcodecs.hpp"
+#include "server/image_decoder.h"
+#include "server/topos_server.h"
+#include "storage/map_store.h"
+#include "topos/v1/topos_service.grpc.pb.h"
+
+namespace topos {
+namespace {
+
+std::filesystem::path FreshDir(const std::string& name) {
+  std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                              ("topos-bench-" + name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+std::string NoiseJpeg(int width, int height) {
+  cv::Mat image(height, width, CV_8UC3);
+  cv::randu(image, cv::Scalar::all(0), cv::Scalar::all(255));
+  std::vector<uchar> bytes;
+  cv::imencode(".jpg", image, bytes);
+  return std::string(bytes.begin(), bytes.end());
+}
+
+void BM_ParseImageHeader(benchmark::State& state) {
+  const std::string jpeg = NoiseJpeg(960, 540);
+  for (auto _ : state) {
+    auto header = server::ParseImageHeader(jpeg, "data");
+    benchmark::DoNotOptimize(header);
+  }
+}
+BENCHMARK(BM_ParseImageHeader)->Name("BM_ParseImageHeader/960x540");
+
+void BM_DecodeJpeg(benchmark::State& state) {
+  topos::v1::EncodedImage image;
+  image.set_data(NoiseJpeg(960, 540));
+  image.set_width(960);
+  image.set_height(540);
+  server::ImageDecoder decoder(16 << 20);
+  for (auto _ : state) {
+    auto decoded = decoder.DecodeEncoded(image, "frame");
+    benchmark::DoNotOptimize(decoded);
+  }
+}
+BENCHMARK(BM_DecodeJpeg)->Name("BM_DecodeJpeg/960x540")->Unit(benchmark::kMillisecond);
+
+// One synced WriteBatch with a session-sized record: the cost of every
+// acknowledgement.
+void BM_SyncedSessionWrite(benchmark::State& state) {
+  const auto dir = FreshDir("store");
+  auto store = storage::MapStore::Open(dir.string(), storage::MapStoreOptions());
+  if (!store.ok()) {
+    state.SkipWithError(std::string(store.status().message()).c_str());
+    return;
+  }
+  topos::v1::Map map;
+  map.set_name("maps/bench");
+  (void)(*store)->CreateMap("bench", map, "");
+  const std::string value(static_cast<size_t>(state.range(0)), 'x');
+  for (auto _ : state) {
+    storage::MapWriteBatch batch;
+    batch.map_id = "bench";
+    batch.writes.push_back({topos::v1::RECORD_KIND_SESSION, "session", value});
+    batch.sync = true;
+    if (!(*store)->Write(batch).ok()) state.SkipWithError("write failed");
+  }
+  state.SetBytesProcessed(state.iterations() * state.range(0));
+  store->reset();
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_SyncedSessionWrite)->Arg(4 << 10)->Arg(256 << 10)->Unit(benchmark::kMicrosecond);
+
+topos::v1::Descriptor Synthetic(int place, int frame, uint64_t fingerprint) {
+  std::mt19937 rng(static_cast<uint32_t>(place * 7919 + frame * 104729 + 17));
+  std::uniform_real_distribution<float> noise(-0.02f, 0.02f);
+  std::uniform_real_distribution<float> wild(0.2f, 8.0f);
+  topos::v1::Descriptor d;
+  d.set_config_fingerprint(fingerprint);
+  d.set_value_mean(0.5f);
+  d.set_value_variance(0.05f);
+  d.set_has_hue(true);
+  for (int i = 0; i < kBubbleDescriptorLength; ++i) {
+    d.add_values(place < 0 ? wild(rng)
+                           : 2.0f + 1.5f * (1.0f + std::sin(0.37f * i * (place + 1) + place)) +
+                                 noise(rng));
+  }
+  return d;
+}
+
+// A whole Navigate stream of precomputed descriptors per iteration: places
+// of 20 frames with 6-frame transitions, so detection, learning and synced
+// commits are all in the measured path (not the descriptor itself).
+void BM_NavigateDescriptors(benchmark::State& state) {
+  const int frames_per_stream = static_cast<int>(state.range(0));
+  const auto dir = FreshDir("server");
+  server::ServerOptions options;
+  options.listen = "127.0.0.1:0";
+  options.data_dir = dir.string();
+  options.worker_threads = 2;
+  auto server = server::ToposServer::Start(options);
+  if (!server.ok()) {
+    state.SkipWithError(std::string(server.status().message()).c_str());
+    return;
+  }
+  auto stub = topos::v1::Topos::NewStub(grpc::CreateChannel(
+      "127.0.0.1:" + std::to_string((*server)->port()), grpc::InsecureChannelCredentials()));
+  topos::v1::Map map;
+  {
+    grpc::ClientContext context;
+    topos::v1::CreateMapRequest request;
+    request.set_map_id("bench");
+    if (!stub->CreateMap(&context, request, &map).ok()) state.SkipWithError("CreateMap failed");
+  }
+  int stream_index = 0;
+  for (auto _ : state) {
+    grpc::ClientContext context;
+    auto stream = stub->Navigate(&context);
+    std::thread reader([&] {
+      topos::v1::NavigateEvent event;
+      while (stream->Read(&event)) {
+      }
+    });
+    topos::v1::NavigateRequest open;
+    open.mutable_open()->set_map(map.name());
+    open.mutable_open()->set_robot_id("robot-" + std::to_string(stream_index++));
+    stream->Write(open);
+    for (int i = 0; i < frames_per_stream; ++i) {
+      const int in_cycle = i % 26;
+      const int place = in_cycle < 20 ? (stream_index * 1000 + i / 26) : -1;
+      topos::v1::NavigateRequest request;
+      request.mutable_frame()->set_sequence_number(i + 1);
+      *request.mutable_frame()->mutable_precomputed_descriptor() =
+          Synthetic(place % 50, i, map.descriptor_fingerprint());
+      stream->Write(request);
+    }
+    stream->WritesDone();
+    reader.join();
+    if (!stream->Finish().ok()) state.SkipWithError("Navigate failed");
+  }
+  state.SetItemsProcessed(state.iterations() * frames_per_stream);
+  (*server)->Shutdown();
+  server->reset();
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_NavigateDescriptors)->Arg(260)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace topos
