@@ -1,0 +1,208 @@
+// topos-eval: replays traversals through the core pipeline into one map and
+// scores place recognition and frame retrieval (bench/lib/evaluation.h has
+// the counting rules).
+//
+//   topos-eval --learn DIR [--learn DIR...] --revisit DIR [--revisit DIR...]
+//              (--gt CSV | --gt-by-index) [--tolerance K] [--method NAME]
+//              [--no-subplaces] [--tau-r X] [--config thesis|default|FILE]
+//              [--baselines thumbnail,orb|none] [--retrieval-only] [--json]
+//
+// --retrieval-only skips the place pipeline (frame-level retrieval only).
+//
+// --config FILE reads a text-format topos.v1.MapConfig (unset fields take
+// the server's defaults); --method and --tau-r then override it.
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "bench/lib/evaluation.h"
+#include "core/illumination.h"
+#include "google/protobuf/text_format.h"
+#include "server/map_settings.h"
+#include "topos/v1/map.pb.h"
+
+namespace {
+
+constexpr char kUsage[] =
+    "usage: topos-eval --learn DIR [--learn DIR...] --revisit DIR [--revisit DIR...]\n"
+    "                  (--gt CSV | --gt-by-index) [--tolerance K] [--method NAME]\n"
+    "                  [--no-subplaces] [--tau-r X] [--config thesis|default|FILE]\n"
+    "                  [--baselines thumbnail,orb|none] [--retrieval-only] [--json]\n";
+
+struct Args {
+  std::vector<std::string> learn, revisit;
+  std::string gt_csv;
+  bool gt_by_index = false;
+  int tolerance = 2;
+  std::string method;
+  bool no_subplaces = false;
+  bool have_tau_r = false;
+  double tau_r = 0;
+  std::string config = "thesis";
+  std::string baselines = "thumbnail,orb";
+  bool json = false;
+  bool retrieval_only = false;
+};
+
+absl::Status Parse(int argc, char** argv, Args* a) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "--help" || flag == "-h") return absl::CancelledError("help");
+    if (flag == "--gt-by-index") {
+      a->gt_by_index = true;
+      continue;
+    }
+    if (flag == "--no-subplaces") {
+      a->no_subplaces = true;
+      continue;
+    }
+    if (flag == "--json") {
+      a->json = true;
+      continue;
+    }
+    if (flag == "--retrieval-only") {
+      a->retrieval_only = true;
+      continue;
+    }
+    if (i + 1 >= argc) return absl::InvalidArgumentError(absl::StrCat(flag, " needs a value"));
+    const std::string value = argv[++i];
+    if (flag == "--learn") {
+      a->learn.push_back(value);
+    } else if (flag == "--revisit") {
+      a->revisit.push_back(value);
+    } else if (flag == "--gt") {
+      a->gt_csv = value;
+    } else if (flag == "--tolerance") {
+      if (!absl::SimpleAtoi(value, &a->tolerance) || a->tolerance < 0) {
+        return absl::InvalidArgumentError("--tolerance must be an integer >= 0");
+      }
+    } else if (flag == "--method") {
+      a->method = value;
+    } else if (flag == "--tau-r") {
+      if (!absl::SimpleAtod(value, &a->tau_r)) {
+        return absl::InvalidArgumentError("--tau-r must be a number");
+      }
+      a->have_tau_r = true;
+    } else if (flag == "--config") {
+      a->config = value;
+    } else if (flag == "--baselines") {
+      a->baselines = value;
+    } else {
+      return absl::InvalidArgumentError(absl::StrCat("unknown flag ", flag));
+    }
+  }
+  if (a->learn.empty()) return absl::InvalidArgumentError("--learn is required");
+  if (a->revisit.empty()) return absl::InvalidArgumentError("--revisit is required");
+  if (a->gt_by_index == !a->gt_csv.empty()) {
+    return absl::InvalidArgumentError("give exactly one of --gt CSV and --gt-by-index");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::string> ReadFile(const std::string& path, const char* what) {
+  std::ifstream in(path);
+  if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read ", what, " ", path));
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+absl::StatusOr<topos::bench::EvaluationConfig> MakeConfig(const Args& a) {
+  topos::bench::EvaluationConfig config;
+  if (a.config == "thesis") {
+    config = topos::bench::ThesisConfig();
+  } else if (a.config == "default") {
+    config = topos::bench::DefaultConfig();
+  } else {
+    absl::StatusOr<std::string> text = ReadFile(a.config, "--config");
+    if (!text.ok()) return text.status();
+    topos::v1::MapConfig map_config;
+    if (!google::protobuf::TextFormat::ParseFromString(*text, &map_config)) {
+      return absl::InvalidArgumentError("--config: not a text-format topos.v1.MapConfig");
+    }
+    absl::StatusOr<topos::server::MapSettings> settings =
+        topos::server::ResolveMapConfig(map_config);
+    if (!settings.ok()) return settings.status();
+    config.descriptor = settings->descriptor;
+    config.detector = settings->detector;
+    config.memory = settings->memory;
+  }
+  if (!a.method.empty()) {
+    absl::StatusOr<topos::IlluminationMethod> m = topos::ParseIlluminationMethod(a.method);
+    if (!m.ok()) return m.status();
+    config.descriptor.illumination.method = *m;
+  }
+  if (a.have_tau_r) config.memory.recognition_threshold = a.tau_r;
+  config.subplaces = !a.no_subplaces;
+  config.places = !a.retrieval_only;
+  config.tolerance = a.tolerance;
+  config.baselines.clear();
+  if (a.baselines != "none") {
+    for (absl::string_view b : absl::StrSplit(a.baselines, ',', absl::SkipEmpty())) {
+      config.baselines.emplace_back(b);
+    }
+  }
+  return config;
+}
+
+absl::Status Run(const Args& a) {
+  absl::StatusOr<topos::bench::EvaluationConfig> config = MakeConfig(a);
+  if (!config.ok()) return config.status();
+  std::vector<topos::bench::Traversal> learn, revisit;
+  for (const std::string& dir : a.learn) {
+    absl::StatusOr<topos::bench::Traversal> t = topos::bench::LoadTraversal(dir);
+    if (!t.ok()) return t.status();
+    learn.push_back(std::move(*t));
+  }
+  for (const std::string& dir : a.revisit) {
+    absl::StatusOr<topos::bench::Traversal> t = topos::bench::LoadTraversal(dir);
+    if (!t.ok()) return t.status();
+    revisit.push_back(std::move(*t));
+  }
+  std::vector<topos::bench::Traversal> all = learn;
+  all.insert(all.end(), revisit.begin(), revisit.end());
+  absl::StatusOr<topos::bench::CorrespondenceTable> table = [&]() {
+    if (a.gt_by_index) {
+      std::vector<int> sizes;
+      for (const auto& t : all) sizes.push_back(t.size());
+      return absl::StatusOr<topos::bench::CorrespondenceTable>(
+          topos::bench::CorrespondenceTable::ByIndex(sizes));
+    }
+    absl::StatusOr<std::string> text = ReadFile(a.gt_csv, "--gt");
+    if (!text.ok()) return absl::StatusOr<topos::bench::CorrespondenceTable>(text.status());
+    return topos::bench::CorrespondenceTable::FromCsv(*text, all);
+  }();
+  if (!table.ok()) return table.status();
+  absl::StatusOr<topos::bench::EvaluationReport> report =
+      topos::bench::RunEvaluation(learn, revisit, *table, *config);
+  if (!report.ok()) return report.status();
+  const std::string out =
+      a.json ? topos::bench::ReportToJson(*report) : topos::bench::ReportToMarkdown(*report);
+  std::fputs(out.c_str(), stdout);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  if (absl::Status s = Parse(argc, argv, &args); !s.ok()) {
+    if (absl::IsCancelled(s)) {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    std::fprintf(stderr, "topos-eval: %s\n%s", std::string(s.message()).c_str(), kUsage);
+    return 2;
+  }
+  if (absl::Status s = Run(args); !s.ok()) {
+    std::fprintf(stderr, "topos-eval: %s\n", std::string(s.message()).c_str());
+    return 1;
+  }
+  return 0;
+}

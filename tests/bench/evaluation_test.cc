@@ -1,0 +1,188 @@
+#include "bench/lib/evaluation.h"
+
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "gtest/gtest.h"
+#include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
+#include "tests/support/test_data.h"
+
+namespace topos::bench {
+namespace {
+
+// A hand-made case whose every figure can be worked out on paper.
+//
+// Frames are 320 x 240 crops of three smooth random panoramas A, B, C (the
+// camera pans 4 px per frame), with runs of 5 black (uninformative) frames
+// between them, so the detector cuts exactly there:
+//   learn:   A 0-19 | black 20-24 | B 25-44 | black 45-49 | C 50-69
+//   revisit: A 0-19 | black 20-24 | C 25-44 | black 45-49 | B 50-69
+// The revisit frames are byte-identical to the learn frames of the same
+// panorama and pan, and the ground truth is by index (+-2), so:
+//   * place level: three revisit places, each with a counterpart (the learn
+//     frames of the same indices are held by B, C). A is recognised as A:
+//     true. C is recognised as C, but its ground-truth counterparts are
+//     B's frames: false. Likewise B: false. Precision 1/3, recall 1/3.
+//   * frame level (bubble chi2, thumbnail): every revisit frame's exact
+//     duplicate is at distance 0. A's frames 0-19 find themselves: 20 hits.
+//     The black frames all tie at 0 with every black learn frame, and ties go
+//     to the lowest index, learn frame 20: revisit 20, 21, 22 are within +-2
+//     (3 hits), 23, 24, 45-49 are not. C and B frames find the other
+//     panorama's indices: misses. Recall@1 = 23/70.
+cv::Mat Panorama(int seed) {
+  cv::Mat image(240, 320 + 20 * 4, CV_8UC3);
+  cv::RNG rng(seed);
+  rng.fill(image, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 6.0);
+  // Stretch the blurred noise back to a usable contrast.
+  cv::normalize(image, image, 30, 230, cv::NORM_MINMAX);
+  return image;
+}
+
+std::vector<cv::Mat> Run(const cv::Mat& pano) {
+  std::vector<cv::Mat> frames;
+  for (int j = 0; j < 20; ++j) frames.push_back(pano(cv::Rect(4 * j, 0, 320, 240)).clone());
+  return frames;
+}
+
+void Append(std::vector<cv::Mat>* out, const std::vector<cv::Mat>& frames) {
+  out->insert(out->end(), frames.begin(), frames.end());
+}
+
+std::vector<cv::Mat> Black() { return std::vector<cv::Mat>(5, cv::Mat::zeros(240, 320, CV_8UC3)); }
+
+EvaluationConfig TestConfig() {
+  EvaluationConfig config = ThesisConfig();
+  // Identical frames give rho = 1 but the nu = 0.9 SVMs accept few of them,
+  // so g stays below the thesis's 1.8; 1.0 lets the case recognise.
+  config.memory.recognition_threshold = 1.0;
+  config.baselines = {"thumbnail"};
+  config.tolerance = 2;
+  return config;
+}
+
+struct Case {
+  std::vector<Traversal> learn, revisit;
+};
+
+Case MakeCase() {
+  const cv::Mat a = Panorama(11), b = Panorama(22), c = Panorama(33);
+  Case k;
+  k.learn.resize(1);
+  k.revisit.resize(1);
+  k.learn[0].name = "learn";
+  k.revisit[0].name = "revisit";
+  for (const auto& [traversal, second, third] :
+       {std::tuple{&k.learn[0], b, c}, std::tuple{&k.revisit[0], c, b}}) {
+    Append(&traversal->frames, Run(a));
+    Append(&traversal->frames, Black());
+    Append(&traversal->frames, Run(second));
+    Append(&traversal->frames, Black());
+    Append(&traversal->frames, Run(third));
+  }
+  return k;
+}
+
+TEST(EvaluationTest, HandComputedSyntheticCase) {
+  const Case k = MakeCase();
+  const CorrespondenceTable gt = CorrespondenceTable::ByIndex({70, 70});
+  auto report = RunEvaluation(k.learn, k.revisit, gt, TestConfig());
+  ASSERT_TRUE(report.ok()) << report.status();
+
+  // The learn traversal gives three places, the revisit three decisions.
+  int learned = 0;
+  for (const PlaceDecisionRecord& d : report->decisions) learned += d.traversal == 0 ? 1 : 0;
+  EXPECT_EQ(learned, 3);
+  const PlaceMetrics& m = report->places;
+  EXPECT_EQ(m.revisit_places, 3);
+  EXPECT_EQ(m.with_counterpart, 3);
+  EXPECT_EQ(m.recognitions, 3);
+  EXPECT_EQ(m.true_recognitions, 1);
+  EXPECT_EQ(m.false_recognitions, 2);
+  EXPECT_DOUBLE_EQ(m.precision, 1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(m.recall, 1.0 / 3.0);
+  EXPECT_EQ(m.learned_places, 3);  // every revisit place merged
+
+  ASSERT_EQ(report->retrieval.size(), 3u);  // bubble_chi2, bubble_pearson, thumbnail
+  for (const RetrievalRow& r : report->retrieval) {
+    EXPECT_EQ(r.metrics.queries_with_match, 70) << r.method;
+    if (r.method == "bubble_pearson") continue;  // 1 - rho of duplicates is only ~0
+    EXPECT_DOUBLE_EQ(r.metrics.recall_at_1, 23.0 / 70.0) << r.method;
+  }
+  EXPECT_EQ(report->retrieval[0].method, "bubble_chi2");
+
+  const std::string json = ReportToJson(*report);
+  EXPECT_EQ(json.find("{\n  \"precision\": 0.333333,\n  \"recall\": 0.333333,\n  "
+                      "\"recall_at_1\": 0.328571,"),
+            0u)
+      << json.substr(0, 200);
+  const std::string md = ReportToMarkdown(*report);
+  EXPECT_NE(md.find("| 3 | 3 | 3 | 1 | 2 | 0.333 | 0.333 | 3 |"), std::string::npos) << md;
+}
+
+TEST(EvaluationTest, CountsMissesWhenNothingIsRecognised) {
+  // With tau_r above the largest possible g (2), every revisit place is
+  // learned as new: no recognition, recall 0, the map doubles.
+  const Case k = MakeCase();
+  EvaluationConfig config = TestConfig();
+  config.memory.recognition_threshold = 2.5;
+  config.baselines.clear();
+  auto report = RunEvaluation(k.learn, k.revisit, CorrespondenceTable::ByIndex({70, 70}), config);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->places.revisit_places, 3);
+  EXPECT_EQ(report->places.with_counterpart, 3);
+  EXPECT_EQ(report->places.recognitions, 0);
+  EXPECT_DOUBLE_EQ(report->places.recall, 0.0);
+  EXPECT_EQ(report->places.learned_places, 6);
+}
+
+TEST(EvaluationTest, CorrespondenceCsvByFileName) {
+  testing::ScratchDir scratch;
+  std::vector<Traversal> traversals(2);
+  traversals[0].name = "day";
+  traversals[1].name = "night";
+  for (int i = 0; i < 3; ++i) {
+    traversals[0].frame_paths.push_back(
+        (scratch.path() / "day" / ("d" + std::to_string(i) + ".png")).string());
+    traversals[1].frame_paths.push_back(
+        (scratch.path() / "night" / ("n" + std::to_string(i) + ".png")).string());
+  }
+  auto table = CorrespondenceTable::FromCsv(
+      "index,day,night\n0,day/d0.png,night/n2.png\n1,day/d1.png,night/n1.png\n", traversals);
+  ASSERT_TRUE(table.ok()) << table.status();
+  EXPECT_EQ(table->Counterparts(0, 0, 1, 0), (std::vector<int>{2}));
+  EXPECT_EQ(table->Counterparts(1, 2, 0, 1), (std::vector<int>{0, 1}));
+  EXPECT_TRUE(table->Counterparts(0, 2, 1, 0).empty());
+  EXPECT_EQ(table->Pairs(1, 0), (std::vector<std::pair<int, int>>{{2, 0}, {1, 1}}));
+
+  auto unknown = CorrespondenceTable::FromCsv("day,night\nd0.png,n9.png\n", traversals);
+  EXPECT_EQ(unknown.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(unknown.status().message().find("line 2"), std::string::npos);
+  EXPECT_FALSE(CorrespondenceTable::FromCsv("a,b\n1,2\n", traversals).ok());
+  EXPECT_FALSE(CorrespondenceTable::FromCsv("day,night\n1\n", traversals).ok());
+}
+
+TEST(EvaluationTest, RejectsBadInput) {
+  const Case k = MakeCase();
+  const CorrespondenceTable gt = CorrespondenceTable::ByIndex({70, 70});
+  EXPECT_FALSE(RunEvaluation({}, k.revisit, gt, TestConfig()).ok());
+  EXPECT_FALSE(RunEvaluation(k.learn, {}, gt, TestConfig()).ok());
+  EvaluationConfig bad = TestConfig();
+  bad.baselines = {"sift"};
+  EXPECT_NE(RunEvaluation(k.learn, k.revisit, gt, bad).status().message().find("sift"),
+            std::string::npos);
+  testing::ScratchDir scratch;
+  EXPECT_FALSE(LoadTraversal((scratch.path() / "missing").string()).ok());
+  EXPECT_FALSE(LoadTraversal(scratch.path().string()).ok());  // no image
+  std::ofstream(scratch.path() / "broken.png") << "not a png";
+  auto t = LoadTraversal(scratch.path().string());
+  ASSERT_TRUE(t.ok());
+  auto report = RunEvaluation({*t}, {*t}, CorrespondenceTable::ByIndex({1, 1}), TestConfig());
+  EXPECT_EQ(report.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(report.status().message().find("cannot decode"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace topos::bench
