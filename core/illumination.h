@@ -76,6 +76,9 @@ struct IlluminationOptions {
   // enough that a shadow or a lamp still gets its own gamma. The cost does not
   // depend on r (box filter, O(1) per pixel). At the image border the window
   // is mirrored (BORDER_REFLECT_101), so every window holds (2r+1)^2 pixels.
+  // The value is argued, not tuned: on a crude GardensPoint day -> night
+  // thumbnail-matching proxy, r in [0, 31] made no measurable difference; the
+  // evaluation with the real descriptor should settle it.
   //
   // Speed without per-pixel pow(): (v / 255)^gamma is tabulated for every
   // 8-bit v and every integer mean 0..255, and a fractional mean interpolates
@@ -97,9 +100,13 @@ struct IlluminationOptions {
 //
 // Returns CV_32FC3 BGR in [0, 1] for the colour methods (none, histogram
 // equalisation, gamma DCT, adaptive gamma) and CV_32FC1 in [0, 1] for the
-// single-channel ones (camera model, Wiener). Never NaN or Inf. Errors:
-// INVALID_ARGUMENT for an empty frame, an unsupported type or channel count,
-// or invalid options.
+// single-channel ones (camera model, Wiener). Never NaN or Inf. A flat image
+// has no contrast to stretch: gamma DCT then sets V to mean^gamma, adaptive
+// gamma to its corrected value (hue and saturation kept), camera model and
+// Wiener give 0. Grey input gives R = G = B outputs (camera model: 0).
+// Errors: INVALID_ARGUMENT for an empty frame, an unsupported type or channel
+// count, or invalid options; RESOURCE_EXHAUSTED when the output cannot be
+// allocated; INTERNAL for any other OpenCV failure (none is expected).
 absl::StatusOr<cv::Mat> ApplyIllumination(const cv::Mat& frame, const IlluminationOptions& options);
 
 }  // namespace topos

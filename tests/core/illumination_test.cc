@@ -274,14 +274,17 @@ TEST_P(EveryMethodTest, DeterministicAndIndependentOfMemoryLayout) {
   EXPECT_EQ(MaxAbsDiff(*a, *c), 0.0);
 }
 
-TEST_P(EveryMethodTest, ColourMethodsDependOnTheColour) {
-  if (IsSingleChannel(GetParam())) GTEST_SKIP() << "single-channel method";
+TEST(IlluminationColourTest, ColourMethodsKeepColour) {
   const cv::Mat frame = TexturedFrame(32, 24, 5);
-  auto out = ApplyIllumination(frame, WithMethod(GetParam()));
-  ASSERT_TRUE(out.ok());
-  std::vector<cv::Mat> channels;
-  cv::split(*out, channels);
-  EXPECT_GT(MaxAbsDiff(channels[0], channels[2]), 0.01) << "colour collapsed to grey";
+  for (IlluminationMethod method : kAllMethods) {
+    if (IsSingleChannel(method)) continue;
+    auto out = ApplyIllumination(frame, WithMethod(method));
+    ASSERT_TRUE(out.ok());
+    std::vector<cv::Mat> channels;
+    cv::split(*out, channels);
+    EXPECT_GT(MaxAbsDiff(channels[0], channels[2]), 0.01)
+        << IlluminationMethodName(method) << ": colour collapsed to grey";
+  }
 }
 
 // 4000 x 3000 is slow only in absolute terms; two methods cover the big-frame
