@@ -18,10 +18,11 @@
 // 29 x 29, and one (corners x 225) x (225 x 5) product for all five filters,
 // ~4.4 M multiply-adds in all. Borders equal BORDER_REFLECT_101 because the
 // image is padded with cv::copyMakeBorder first. Everything is in double:
-// S reaches ~3e5, and double keeps the result within ~1e-10 of the literal
-// route (tests/core/bubble_descriptor_test.cc proves the two equal).
+// S reaches ~3e5, and double keeps the result far inside 1e-4 relative of
+// the literal route (tests/core/bubble_descriptor_test.cc proves the two equal).
 //
-// Pure functions; thread-safe.
+// Thread-safe; each calling thread keeps its scratch buffers (the padded
+// image and its integral image) between calls.
 #ifndef TOPOS_CORE_BUBBLE_CELL_MEANS_H_
 #define TOPOS_CORE_BUBBLE_CELL_MEANS_H_
 

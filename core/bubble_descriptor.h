@@ -43,6 +43,9 @@
 //
 // Thread-safety: immutable after Create; Compute() is const and may run on
 // many threads at once (the pan/tilt table cache is internally locked).
+// Each calling thread keeps its own scratch buffers (about 12 MB for a
+// 640 x 480 working frame) alive between calls: allocating them afresh per
+// frame cost more in page faults than the arithmetic on them.
 #ifndef TOPOS_CORE_BUBBLE_DESCRIPTOR_H_
 #define TOPOS_CORE_BUBBLE_DESCRIPTOR_H_
 

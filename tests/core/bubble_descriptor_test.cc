@@ -6,8 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <numbers>
+#include <thread>
 #include <vector>
 
 #include "core/bubble_invariants.h"
@@ -47,12 +49,18 @@ BubbleDescriptorOptions WithMethod(IlluminationMethod method) {
 
 // Every value of the fast path within 1e-4 relative (1e-4 absolute below 1)
 // of the reference.
+// The largest relative difference seen so far, printed by the GardensPoint test.
+double max_relative_difference = 0.0;
+
 void ExpectMatchesReference(const FrameFeatures& fast, const FrameFeatures& reference) {
   ASSERT_EQ(fast.descriptor.size(), static_cast<size_t>(kBubbleDescriptorLength));
   ASSERT_EQ(reference.descriptor.size(), static_cast<size_t>(kBubbleDescriptorLength));
   int mismatches = 0;
   for (int i = 0; i < kBubbleDescriptorLength && mismatches < 5; ++i) {
-    const double tolerance = 1e-4 * std::max(1.0, std::abs(double{reference.descriptor[i]}));
+    const double scale = std::max(1.0, std::abs(double{reference.descriptor[i]}));
+    max_relative_difference = std::max(
+        max_relative_difference, std::abs(double{fast.descriptor[i]} - reference.descriptor[i]) / scale);
+    const double tolerance = 1e-4 * scale;
     if (std::abs(fast.descriptor[i] - reference.descriptor[i]) > tolerance) {
       ADD_FAILURE() << "value " << i << ": fast " << fast.descriptor[i] << " reference "
                     << reference.descriptor[i];
@@ -292,6 +300,34 @@ TEST(BubbleDescriptorTest, MatchesReferenceOnGardensPointForEveryMethod) {
       ExpectFiniteNonNegative(fast);
       ExpectMatchesReference(fast, ReferenceCompute(descriptor->options(),
                                                     descriptor->filter_bank(), frame));
+    }
+  }
+  std::printf("largest relative difference fast vs reference so far: %.3g\n",
+              max_relative_difference);
+}
+
+TEST(BubbleDescriptorTest, ConcurrentComputeGivesTheSameResults) {
+  const auto descriptor = MakeDescriptor();
+  ASSERT_NE(descriptor, nullptr);
+  std::vector<cv::Mat> frames;
+  std::vector<FrameFeatures> expected(4);
+  for (int i = 0; i < 4; ++i) {
+    frames.push_back(SyntheticFrame(320 + 40 * i, 240, i));  // different sizes: different tables
+    ASSERT_TRUE(descriptor->Compute(frames[i], &expected[i]).ok());
+  }
+  std::vector<std::vector<FrameFeatures>> results(4, std::vector<FrameFeatures>(8));
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      for (int k = 0; k < 8; ++k) {
+        if (!descriptor->Compute(frames[(t + k) % 4], &results[t][k]).ok()) return;
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  for (int t = 0; t < 4; ++t) {
+    for (int k = 0; k < 8; ++k) {
+      EXPECT_EQ(results[t][k].descriptor, expected[(t + k) % 4].descriptor) << t << " " << k;
     }
   }
 }
