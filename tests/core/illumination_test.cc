@@ -722,6 +722,24 @@ TEST(IlluminationAdaptiveGammaTest, FastPathMatchesPerPixelPowWithinStatedBound)
   }
 }
 
+TEST(IlluminationAdaptiveGammaTest, WindowLargerThanTheImage) {
+  IlluminationOptions options;
+  options.ag_neighbourhood_radius = IlluminationOptions::kMaxNeighbourhoodRadius;
+  for (const cv::Mat& frame : {cv::Mat(1, 1, CV_8UC3, cv::Scalar(40, 80, 120)),
+                               TexturedFrame(5, 3, 8), TexturedFrame(40, 30, 9)}) {
+    SCOPED_TRACE(SizeName(frame.size()));
+    ExpectValidOutput(ApplyIllumination(frame, options), frame, IlluminationMethod::kAdaptiveGamma);
+  }
+  // Mirrored windows far wider than the image still average real pixels: the
+  // 5 x 3 case against the per-pixel reference (a smaller radius keeps the
+  // reference quick; 50 is already ten times the image).
+  options.ag_neighbourhood_radius = 50;
+  const cv::Mat value = internal::ValueChannel(TexturedFrame(5, 3, 8));
+  EXPECT_LT(MaxAbsDiffToDouble(internal::AdaptiveGammaIntensity(value, options),
+                               ReferenceAdaptiveGamma(value, options)),
+            3.5e-5);
+}
+
 TEST(IlluminationAdaptiveGammaTest, TableRowsAreIntegerMeans) {
   IlluminationOptions options;
   const cv::Mat table = internal::AdaptiveGammaTable(options);
