@@ -352,8 +352,8 @@ TEST(PlaceDetectorTest, ReservoirJoinsTheWindowOnAnUninformativeFrame) {
   // A 0..19, noise 20..23, B 24 (incoherent), B 25 (reservoir), dark 26
   // (extends the window; 25 joins it), B 27 (reservoir), B 28 closes the
   // valid window. The original kept 25 in R and started B with it.
-  RunOutput out = RunStream(
-      StreamBuilder(20).Scene(0, 20).Noise(4).Scene(1, 2).Dark(1).Scene(1, 20).Build());
+  RunOutput out =
+      RunStream(StreamBuilder(20).Scene(0, 20).Noise(4).Scene(1, 2).Dark(1).Scene(1, 20).Build());
   EXPECT_EQ(out.frames[26].status, FrameStatus::kUninformative);
   EXPECT_EQ(out.frames[27].status, FrameStatus::kCoherent);
   EXPECT_EQ(out.frames[28].window_close, WindowClose::kValid);
@@ -524,29 +524,38 @@ std::vector<FrameFeatures> RichStream() {
 
 TEST(PlaceDetectorStateTest, SplitAnywhereGivesTheSameOutputs) {
   const std::vector<FrameFeatures> frames = RichStream();
-  const RunOutput reference = RunStream(frames);
-  ASSERT_GE(reference.places.size(), 2u);
-  for (size_t split = 0; split <= frames.size(); ++split) {
-    SCOPED_TRACE(::testing::Message() << "split at " << split);
-    PlaceDetector first = MakeDetector();
-    for (size_t i = 0; i < split; ++i) {
-      absl::StatusOr<FrameResult> r = first.Push(i, frames[i]);
-      ASSERT_TRUE(r.ok());
-      ExpectSameResult(*r, reference.frames[i]);
+  // The defaults, and a longer grace with shorter windows and tiny places
+  // (reservoirs of two frames, more windows and places at the splits).
+  PlaceDetectorOptions other;
+  other.window_close_length = 2;
+  other.min_window_length = 2;
+  other.min_place_frames = 3;
+  for (const PlaceDetectorOptions& options : {PlaceDetectorOptions{}, other}) {
+    const RunOutput reference = RunStream(frames, options);
+    ASSERT_GE(reference.places.size(), 2u);
+    for (size_t split = 0; split <= frames.size(); ++split) {
+      SCOPED_TRACE(::testing::Message()
+                   << "split at " << split << ", tau_n " << options.window_close_length);
+      PlaceDetector first = MakeDetector(options);
+      for (size_t i = 0; i < split; ++i) {
+        absl::StatusOr<FrameResult> r = first.Push(i, frames[i]);
+        ASSERT_TRUE(r.ok());
+        ExpectSameResult(*r, reference.frames[i]);
+      }
+      std::string bytes;
+      ASSERT_TRUE(first.ToProto().SerializeToString(&bytes));
+      v1::PlaceDetectorState state;
+      ASSERT_TRUE(state.ParseFromString(bytes));
+      absl::StatusOr<PlaceDetector> second = PlaceDetector::FromProto(options, state);
+      ASSERT_TRUE(second.ok()) << second.status();
+      EXPECT_EQ(second->ToProto().SerializeAsString(), first.ToProto().SerializeAsString());
+      for (size_t i = split; i < frames.size(); ++i) {
+        absl::StatusOr<FrameResult> r = second->Push(i, frames[i]);
+        ASSERT_TRUE(r.ok());
+        ExpectSameResult(*r, reference.frames[i]);
+      }
+      ExpectSameFinish(second->Finish(), reference.finish);
     }
-    std::string bytes;
-    ASSERT_TRUE(first.ToProto().SerializeToString(&bytes));
-    v1::PlaceDetectorState state;
-    ASSERT_TRUE(state.ParseFromString(bytes));
-    absl::StatusOr<PlaceDetector> second = PlaceDetector::FromProto(PlaceDetectorOptions{}, state);
-    ASSERT_TRUE(second.ok()) << second.status();
-    EXPECT_EQ(second->ToProto().SerializeAsString(), first.ToProto().SerializeAsString());
-    for (size_t i = split; i < frames.size(); ++i) {
-      absl::StatusOr<FrameResult> r = second->Push(i, frames[i]);
-      ASSERT_TRUE(r.ok());
-      ExpectSameResult(*r, reference.frames[i]);
-    }
-    ExpectSameFinish(second->Finish(), reference.finish);
   }
 }
 
@@ -740,10 +749,11 @@ TEST(PlaceDetectorRealDataTest, GardensPointDayInvariants) {
         }
       }
     }
-    std::printf("GardensPoint day_right, %s thresholds (tau_kappa %.3g, tau_kappaHue %.3g): "
-                "%zu places, sizes:",
-                run == 0 ? "default" : "data-derived", o.intensity_coherency_threshold,
-                o.hue_coherency_threshold, out.places.size());
+    std::printf(
+        "GardensPoint day_right, %s thresholds (tau_kappa %.3g, tau_kappaHue %.3g): "
+        "%zu places, sizes:",
+        run == 0 ? "default" : "data-derived", o.intensity_coherency_threshold,
+        o.hue_coherency_threshold, out.places.size());
     for (const DetectedPlace& p : out.places) {
       std::printf(" %zu(%zu subplaces)", p.frame_ids.size(), p.subplaces.size());
     }
