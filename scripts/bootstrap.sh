@@ -18,7 +18,15 @@ for p in "${PACKAGES[@]}"; do
   fi
 done
 
+node_deps() {
+  # Test-side scripting clients (npm), when the project has them.
+  local here
+  here="$(cd "$(dirname "$0")" && pwd)"
+  if [ -x "$here/install_node_deps.sh" ]; then "$here/install_node_deps.sh"; fi
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
+  node_deps
   exit 0
 fi
 
@@ -32,3 +40,4 @@ fi
 echo "topos: installing ${missing[*]}" >&2
 apt-get update -qq
 DEBIAN_FRONTEND=noninteractive $cmd
+node_deps
