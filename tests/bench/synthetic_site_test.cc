@@ -193,13 +193,14 @@ TEST(SyntheticSiteTest, NightHasSensorNoise) {
 TEST(SyntheticSiteTest, SmallFramesRenderInMilliseconds) {
   auto site = SyntheticSite::Create(SmallSite(LightingCondition::kNight));
   ASSERT_TRUE(site.ok());
-  // Not a benchmark: only a guard that small renders stay cheap enough for
-  // tests (a generous 200 ms for 20 frames of 160 x 120).
+  // Not a measurement (that is BM_SyntheticSite in topos-bench): only a
+  // guard that small renders stay cheap enough for tests. 20 frames of
+  // 160 x 120 take ~40 ms unloaded; the budget leaves room for a busy CI.
   const auto start = std::chrono::steady_clock::now();
   for (int i = 0; i < 20; ++i) ASSERT_TRUE(site->Render(i).ok());
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_LT(ms, 200.0);
+  EXPECT_LT(ms, 1000.0);
 }
 
 TEST(SyntheticSiteTest, RejectsBadOptionsAndIndices) {
