@@ -30,8 +30,13 @@ namespace topos {
 
 struct OneClassSvmParams {
   // Upper bound on the fraction of training vectors outside the boundary and
-  // lower bound on the fraction of support vectors; (0, 1].
-  double nu = 0.9;
+  // lower bound on the fraction of support vectors; (0, 1]. The original used
+  // 0.9, which leaves ~90% of a place's own frames outside its boundary: on
+  // GardensPoint bubble descriptors (tests/core/place_memory_test.cc,
+  // DefaultVotesOnRealDescriptors) ν = 0.9 votes η ≈ 0.1 for held-out frames
+  // of the same place, so g = ρ + η can never pass τ_r = 1.8. ν = 0.1 votes
+  // η = 1.0 for them and 0.05-0.2 for other places.
+  double nu = 0.1;
   // RBF width: K(a, b) = exp(-gamma ‖a - b‖²); > 0. The caller scales the
   // vectors (see PlaceMemoryOptions) so that a fixed gamma means something.
   double gamma = 1.0;

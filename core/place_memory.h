@@ -69,7 +69,8 @@ namespace topos {
 struct PlaceMemoryOptions {
   // τ_r: recognise only while g > τ_r (thesis Table 2.3).
   double recognition_threshold = 1.8;
-  // SVM parameters (original-system §3.4: ν = 0.9, γ = 1).
+  // SVM parameters: ν = 0.1 (the original's 0.9 cannot reach τ_r, see
+  // OneClassSvmParams), γ = 1 on the scaled features.
   OneClassSvmParams svm;
   // Learn without recognising while fewer places are known (original: 3).
   int min_places_for_recognition = 3;

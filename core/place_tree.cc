@@ -54,8 +54,9 @@ std::vector<int> PlaceTree::AddLeaf(std::span<const float> anchor) {
   for (int k = 0; k < n; ++k) {
     if (pointer[k] != n) continue;
     changed.push_back(k);
+    // The previous last leaf pointed to itself and was in no list.
     const int old_leader = old_pointer[k];
-    if (old_leader < n) {
+    if (old_leader != k) {
       std::vector<int>& list = led_by_[old_leader];
       list.erase(std::find(list.begin(), list.end(), k));
     }
