@@ -259,9 +259,9 @@ void ExportMapReactor::OnDone() {
 
 // ---- ImportMap --------------------------------------------------------------
 
-ImportMapReactor::ImportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
+ImportMapReactor::ImportMapReactor(ServiceEnv* env, grpc::CallbackServerContext* context,
                                    topos::v1::Map* response)
-    : env_(env), response_(response) {
+    : env_(env), context_(context), response_(response) {
   if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
     finish_called_ = true;
     Finish(*refused);
@@ -374,7 +374,9 @@ void ImportMapReactor::OnReadDone(bool ok) {
     return;
   }
   env_->pool->Submit([this] {
-    absl::Status status = Commit();
+    // A client that gave up must not find the map created behind its back.
+    absl::Status status =
+        context_->IsCancelled() ? absl::CancelledError("the import was cancelled") : Commit();
     std::lock_guard<std::mutex> lock(mutex_);
     if (finish_called_) return;
     finish_called_ = true;

@@ -103,6 +103,7 @@ class ImportMapReactor final : public grpc::ServerReadReactor<topos::v1::ImportM
   absl::Status Commit();
 
   ServiceEnv* const env_;
+  grpc::CallbackServerContext* const context_;
   topos::v1::Map* const response_;
   bool holds_stream_slot_ = false;
   topos::v1::ImportMapRequest read_buffer_;

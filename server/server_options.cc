@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "google/protobuf/descriptor.h"
+#include "google/protobuf/io/tokenizer.h"
 #include "google/protobuf/text_format.h"
 
 namespace topos::server {
@@ -58,11 +59,21 @@ absl::Status SetField(const std::string& name, const std::string& value,
       absl::StrCat("setting '", name, "': '", value, "' is not a valid value"));
 }
 
+// Text format is tried first; its errors are expected for key=value files,
+// so they are not logged.
+class IgnoreErrors : public google::protobuf::io::ErrorCollector {
+ public:
+  void AddError(int, int, const std::string&) override {}
+};
+
 }  // namespace
 
 absl::StatusOr<topos::v1::ServerConfig> ParseServerConfig(const std::string& contents) {
   topos::v1::ServerConfig config;
-  if (google::protobuf::TextFormat::ParseFromString(contents, &config)) return config;
+  google::protobuf::TextFormat::Parser parser;
+  IgnoreErrors ignore;
+  parser.RecordErrorsTo(&ignore);
+  if (parser.ParseFromString(contents, &config)) return config;
   // Not text format: key=value lines.
   config.Clear();
   std::istringstream lines(contents);

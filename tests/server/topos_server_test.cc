@@ -13,6 +13,7 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
+#include "prometheus/registry.h"
 #include "tests/server/navigate_test_util.h"
 #include "tests/support/test_data.h"
 
@@ -249,6 +250,19 @@ TEST_F(ToposServerTest, NavigateLearnsPlaces) {
   ASSERT_TRUE(GetMap(map.name(), &updated).ok());
   EXPECT_EQ(updated.place_count(), learned);
   EXPECT_EQ(updated.frame_count(), static_cast<int64_t>(frames.size()));
+
+  // The metrics saw the same stream.
+  double frames_counted = 0, learned_counted = -1;
+  for (const auto& family : server_->metrics().registry()->Collect()) {
+    if (family.name == "topos_frames_processed_total") {
+      for (const auto& metric : family.metric) frames_counted += metric.counter.value;
+    }
+    if (family.name == "topos_places_learned_total") {
+      learned_counted = family.metric.at(0).counter.value;
+    }
+  }
+  EXPECT_EQ(frames_counted, static_cast<double>(frames.size()));
+  EXPECT_EQ(learned_counted, learned);
 }
 
 TEST_F(ToposServerTest, BadFramesAreFrameErrorsAndTheStreamGoesOn) {

@@ -1,0 +1,47 @@
+#include "server/server_options.h"
+
+#include "gtest/gtest.h"
+
+namespace topos::server {
+namespace {
+
+TEST(ServerOptionsTest, TextFormatAndKeyValueConfigsAgree) {
+  auto text = ParseServerConfig("listen: \"0.0.0.0:6000\"\nmax_streams: 12\n");
+  ASSERT_TRUE(text.ok()) << text.status();
+  auto lines = ParseServerConfig("# comment\nlisten = 0.0.0.0:6000\n\nmax_streams=12 # trailing\n");
+  ASSERT_TRUE(lines.ok()) << lines.status();
+  EXPECT_EQ(text->SerializeAsString(), lines->SerializeAsString());
+  auto options = ToServerOptions(*lines);
+  ASSERT_TRUE(options.ok());
+  EXPECT_EQ(options->listen, "0.0.0.0:6000");
+  EXPECT_EQ(options->limits.max_streams, 12);
+  EXPECT_EQ(options->data_dir, "./var/topos") << "unset fields keep their defaults";
+}
+
+TEST(ServerOptionsTest, BadConfigsNameTheProblem) {
+  auto unknown = ParseServerConfig("colour = blue\n");
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.status().message().find("colour"), std::string::npos);
+  auto not_number = ParseServerConfig("max_streams = many\n");
+  ASSERT_FALSE(not_number.ok());
+  EXPECT_NE(not_number.status().message().find("line 1"), std::string::npos);
+  topos::v1::ServerConfig negative;
+  negative.set_max_streams(-1);
+  EXPECT_EQ(ToServerOptions(negative).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(ServerOptionsTest, FlagsUseFieldNamesWithDashes) {
+  auto flags = ParseServerFlags({"--listen", "127.0.0.1:0", "--data-dir=/tmp/x", "--config",
+                                 "topos.conf", "--max-streams-per-robot", "3"});
+  ASSERT_TRUE(flags.ok()) << flags.status();
+  EXPECT_EQ(flags->config_file, "topos.conf");
+  EXPECT_EQ(flags->config.listen(), "127.0.0.1:0");
+  EXPECT_EQ(flags->config.data_dir(), "/tmp/x");
+  EXPECT_EQ(flags->config.max_streams_per_robot(), 3);
+  EXPECT_EQ(ParseServerFlags({"--bogus", "1"}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ParseServerFlags({"--listen"}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ParseServerFlags({"--help"}).status().code(), absl::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace topos::server
