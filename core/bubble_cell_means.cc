@@ -61,7 +61,8 @@ std::vector<Eigen::MatrixXd> FilterCellMeans(const cv::Mat& grey, const FilterBa
   thread_local RowMajorMatrix gathered;
   row_fold.resize(s + 1, integral_cols);
   gathered.resize(n_pan + 1, folded);
-  Eigen::MatrixXd corners(n_tilt + 1, (n_pan + 1) * n_filters);  // G(t, p) of f at (t, f * (n_pan + 1) + p)
+  Eigen::MatrixXd corners(n_tilt + 1,
+                          (n_pan + 1) * n_filters);  // G(t, p) of f at (t, f * (n_pan + 1) + p)
   Eigen::MatrixXd corner_row(n_pan + 1, n_filters);
   for (int t = 0; t <= n_tilt; ++t) {
     const int centre_row = table.tilt_begin[t] + s;
@@ -79,7 +80,8 @@ std::vector<Eigen::MatrixXd> FilterCellMeans(const cv::Mat& grey, const FilterBa
         const double* row = row_fold.row(a).data();
         Eigen::Map<Eigen::RowVectorXd> dst(out + (s + 1) * a, s + 1);
         dst(0) = row[centre_col];
-        dst.tail(s) = ConstRow(row + centre_col + 1, s) + ConstRow(row + centre_col - s, s).reverse();
+        dst.tail(s) =
+            ConstRow(row + centre_col + 1, s) + ConstRow(row + centre_col - s, s).reverse();
       }
     }
     corner_row.noalias() = gathered * weights;

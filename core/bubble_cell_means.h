@@ -43,8 +43,7 @@ std::vector<Eigen::MatrixXd> FilterCellMeans(const cv::Mat& grey, const FilterBa
 
 // The n_pan x n_tilt matrix of cell means of `channel` (CV_8UC1, the table's
 // size), each divided by `divisor`.
-Eigen::MatrixXd ChannelCellMeans(const cv::Mat& channel, const PanTiltTable& table,
-                                 double divisor);
+Eigen::MatrixXd ChannelCellMeans(const cv::Mat& channel, const PanTiltTable& table, double divisor);
 
 }  // namespace topos
 

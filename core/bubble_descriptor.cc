@@ -83,8 +83,8 @@ absl::Status CheckFrame(const cv::Mat& frame, const char* what) {
   if (frame.empty()) return absl::InvalidArgumentError(absl::StrCat(what, " is empty"));
   if (frame.type() != CV_8UC3 && frame.type() != CV_8UC1) {
     return absl::InvalidArgumentError(
-        absl::StrCat(what, " must be CV_8UC3 (BGR) or CV_8UC1 (grey), got ",
-                     frame.channels(), " channel(s) of depth ", frame.depth()));
+        absl::StrCat(what, " must be CV_8UC3 (BGR) or CV_8UC1 (grey), got ", frame.channels(),
+                     " channel(s) of depth ", frame.depth()));
   }
   return absl::OkStatus();
 }
@@ -138,7 +138,7 @@ void HueCodes(const cv::Mat& bgr_or_grey, const BubbleDescriptorOptions& options
   for (int v = 0; v < 256; ++v) {
     grey_lut.at<uint8_t>(v) = v < 128 ? 1 : (v < options.val_upper ? 254 : 255);
   }
-  cv::add(hue, cv::Scalar(38), scratch.codes);  // chromatic: H + 38
+  cv::add(hue, cv::Scalar(38), scratch.codes);   // chromatic: H + 38
   cv::LUT(value, grey_lut, scratch.grey_codes);  // achromatic: 0 / 1 / 254 / 255 by V
   cv::compare(saturation, cv::Scalar(options.sat_lower), scratch.mask, cv::CMP_LT);
   scratch.grey_codes.copyTo(scratch.codes, scratch.mask);
@@ -176,18 +176,17 @@ absl::Status BubbleDescriptorOptions::Validate() const {
                                     {"val_upper", val_upper},
                                     {"sat_lower", sat_lower}}) {
     if (value < 0 || value > 255) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(name, " must be in [0, 255], got ", value));
+      return absl::InvalidArgumentError(absl::StrCat(name, " must be in [0, 255], got ", value));
     }
   }
   if (val_lower > val_upper) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "val_lower (", val_lower, ") must not exceed val_upper (", val_upper, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("val_lower (", val_lower, ") must not exceed val_upper (", val_upper, ")"));
   }
   if (single_channel_hue != SingleChannelHue::kFrameHue &&
       single_channel_hue != SingleChannelHue::kNone) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "single_channel_hue has unknown value ", static_cast<int>(single_channel_hue)));
+    return absl::InvalidArgumentError(absl::StrCat("single_channel_hue has unknown value ",
+                                                   static_cast<int>(single_channel_hue)));
   }
   return absl::OkStatus();
 }
@@ -212,9 +211,9 @@ double BubbleDescriptor::FocalLengthForWidth(int width) const {
 absl::StatusOr<cv::Mat> BubbleDescriptor::ToWorkingSize(const cv::Mat& frame) const {
   TOPOS_RETURN_IF_ERROR(CheckFrame(frame, "frame"));
   if (frame.cols <= options_.working_width) return frame;
-  const int height = std::max(
-      1, static_cast<int>(std::lround(static_cast<double>(frame.rows) * options_.working_width /
-                                      frame.cols)));
+  const int height =
+      std::max(1, static_cast<int>(std::lround(static_cast<double>(frame.rows) *
+                                               options_.working_width / frame.cols)));
   cv::Mat resized;
   try {
     cv::resize(frame, resized, cv::Size(options_.working_width, height), 0, 0, cv::INTER_AREA);
@@ -241,14 +240,14 @@ absl::Status BubbleDescriptor::ComputeFromIlluminated(const cv::Mat& illuminated
                                                       FrameFeatures* out) const {
   TOPOS_RETURN_IF_ERROR(CheckFrame(working_frame, "working_frame"));
   if (illuminated.type() != CV_32FC3 && illuminated.type() != CV_32FC1) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "illuminated image must be CV_32FC3 or CV_32FC1, got ", illuminated.channels(),
-        " channel(s) of depth ", illuminated.depth()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("illuminated image must be CV_32FC3 or CV_32FC1, got ", illuminated.channels(),
+                     " channel(s) of depth ", illuminated.depth()));
   }
   if (illuminated.size() != working_frame.size()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "illuminated image is ", illuminated.cols, "x", illuminated.rows,
-        " but working_frame is ", working_frame.cols, "x", working_frame.rows));
+    return absl::InvalidArgumentError(absl::StrCat("illuminated image is ", illuminated.cols, "x",
+                                                   illuminated.rows, " but working_frame is ",
+                                                   working_frame.cols, "x", working_frame.rows));
   }
   if (!AllInUnitInterval(illuminated)) {
     return absl::InvalidArgumentError("illuminated image has values outside [0, 1] or NaN");
@@ -274,9 +273,9 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
     }
     const std::vector<Eigen::MatrixXd> filter_means = FilterCellMeans(grey, filter_bank_, *table);
     for (int f = 0; f < kBubbleFilterCount; ++f) {
-      ComputeBubbleInvariants(table->basis, filter_means[f],
-                              features.descriptor.data() + kIntensityBlockBegin +
-                                  f * kBubbleBlockLength);
+      ComputeBubbleInvariants(
+          table->basis, filter_means[f],
+          features.descriptor.data() + kIntensityBlockBegin + f * kBubbleBlockLength);
     }
 
     cv::Mat hue_source;

@@ -24,8 +24,8 @@ void ComputeBubbleInvariants(const HarmonicBasis& basis, const Eigen::MatrixXd& 
   const Eigen::MatrixXd d = pan_sin_rho * basis.tilt_sin;
   for (int h1 = 0; h1 < kPanTiltHarmonics; ++h1) {
     for (int h2 = 0; h2 < kPanTiltHarmonics; ++h2) {
-      const double energy = a(h1, h2) * a(h1, h2) + b(h1, h2) * b(h1, h2) +
-                            c(h1, h2) * c(h1, h2) + d(h1, h2) * d(h1, h2);
+      const double energy = a(h1, h2) * a(h1, h2) + b(h1, h2) * b(h1, h2) + c(h1, h2) * c(h1, h2) +
+                            d(h1, h2) * d(h1, h2);
       out[kPanTiltHarmonics * h1 + h2] = static_cast<float>(std::log1p(energy));
     }
   }

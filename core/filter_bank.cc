@@ -28,8 +28,7 @@ std::vector<FilterDesign> Designs(double wavelength) {
   const double hyperbolic_wavelength = wavelength / std::numbers::sqrt2;
   return {
       {"cartesian_vertical", [=](double x, double) { return std::cos(kTwoPi * x / wavelength); }},
-      {"cartesian_horizontal",
-       [=](double, double y) { return std::cos(kTwoPi * y / wavelength); }},
+      {"cartesian_horizontal", [=](double, double y) { return std::cos(kTwoPi * y / wavelength); }},
       {"concentric",
        [=](double x, double y) { return std::cos(kTwoPi * std::hypot(x, y) / wavelength); }},
       // The angle is undefined at the centre; 0 there keeps the pinwheel
@@ -84,8 +83,8 @@ cv::Mat MakeKernel(int size, double envelope_sigma, const Pattern& pattern) {
 }  // namespace
 
 int FilterSizeForWorkingWidth(int working_width) {
-  const int half = static_cast<int>(
-      std::lround((kDefaultFilterSize - 1) / 2.0 * working_width / 640.0));
+  const int half =
+      static_cast<int>(std::lround((kDefaultFilterSize - 1) / 2.0 * working_width / 640.0));
   return 2 * std::max(half, 1) + 1;
 }
 

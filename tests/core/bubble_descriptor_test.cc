@@ -30,9 +30,9 @@ using ::topos::testing::ReferenceInvariants;
 using ::topos::testing::ReferenceSurface;
 
 constexpr IlluminationMethod kAllMethods[] = {
-    IlluminationMethod::kNone,       IlluminationMethod::kHistogramEqualization,
-    IlluminationMethod::kGammaDct,   IlluminationMethod::kCameraModel,
-    IlluminationMethod::kWiener,     IlluminationMethod::kAdaptiveGamma,
+    IlluminationMethod::kNone,     IlluminationMethod::kHistogramEqualization,
+    IlluminationMethod::kGammaDct, IlluminationMethod::kCameraModel,
+    IlluminationMethod::kWiener,   IlluminationMethod::kAdaptiveGamma,
 };
 
 std::unique_ptr<BubbleDescriptor> MakeDescriptor(BubbleDescriptorOptions options = {}) {
@@ -58,8 +58,9 @@ void ExpectMatchesReference(const FrameFeatures& fast, const FrameFeatures& refe
   int mismatches = 0;
   for (int i = 0; i < kBubbleDescriptorLength && mismatches < 5; ++i) {
     const double scale = std::max(1.0, std::abs(double{reference.descriptor[i]}));
-    max_relative_difference = std::max(
-        max_relative_difference, std::abs(double{fast.descriptor[i]} - reference.descriptor[i]) / scale);
+    max_relative_difference =
+        std::max(max_relative_difference,
+                 std::abs(double{fast.descriptor[i]} - reference.descriptor[i]) / scale);
     const double tolerance = 1e-4 * scale;
     if (std::abs(fast.descriptor[i] - reference.descriptor[i]) > tolerance) {
       ADD_FAILURE() << "value " << i << ": fast " << fast.descriptor[i] << " reference "
@@ -89,9 +90,10 @@ cv::Mat SyntheticFrame(int width, int height, int seed) {
   for (int i = 0; i < height; ++i) {
     for (int j = 0; j < width; ++j) {
       const int stripes = ((j / 7 + i / 11) % 2) * 60;
-      frame.at<cv::Vec3b>(i, j) = cv::Vec3b(cv::saturate_cast<uint8_t>(255 * j / std::max(1, width)),
-                                            cv::saturate_cast<uint8_t>(stripes + 80),
-                                            cv::saturate_cast<uint8_t>(255 * i / std::max(1, height)));
+      frame.at<cv::Vec3b>(i, j) =
+          cv::Vec3b(cv::saturate_cast<uint8_t>(255 * j / std::max(1, width)),
+                    cv::saturate_cast<uint8_t>(stripes + 80),
+                    cv::saturate_cast<uint8_t>(255 * i / std::max(1, height)));
     }
   }
   cv::circle(frame, cv::Point(width / 3, height / 2), std::max(1, height / 4),
@@ -228,12 +230,12 @@ TEST(BubbleInvariantsTest, InvariantToPanRotationOfAFullBubble) {
 // ---- Hue gating ------------------------------------------------------------
 
 TEST(GatedHueCodeTest, FollowsTheOriginalsIntent) {
-  const BubbleDescriptorOptions options;  // val 10..255, sat 10
-  EXPECT_EQ(GatedHueCode(100, 200, 9, options), 0);     // too dark
-  EXPECT_EQ(GatedHueCode(100, 5, 100, options), 1);     // dark grey
-  EXPECT_EQ(GatedHueCode(100, 5, 200, options), 254);   // light grey
-  EXPECT_EQ(GatedHueCode(100, 5, 255, options), 255);   // white
-  EXPECT_EQ(GatedHueCode(0, 10, 10, options), 38);      // chromatic red
+  const BubbleDescriptorOptions options;               // val 10..255, sat 10
+  EXPECT_EQ(GatedHueCode(100, 200, 9, options), 0);    // too dark
+  EXPECT_EQ(GatedHueCode(100, 5, 100, options), 1);    // dark grey
+  EXPECT_EQ(GatedHueCode(100, 5, 200, options), 254);  // light grey
+  EXPECT_EQ(GatedHueCode(100, 5, 255, options), 255);  // white
+  EXPECT_EQ(GatedHueCode(0, 10, 10, options), 38);     // chromatic red
   EXPECT_EQ(GatedHueCode(179, 255, 255, options), 217);
 }
 
@@ -245,28 +247,28 @@ TEST(BubbleDescriptorTest, MatchesReferenceOnGeneratedImages) {
   struct Case {
     int width, height;
   };
-  for (const Case& c : {Case{640, 480}, Case{333, 201}, Case{64, 48}, Case{7, 5}, Case{1, 1},
-                        Case{2, 40}}) {
+  for (const Case& c :
+       {Case{640, 480}, Case{333, 201}, Case{64, 48}, Case{7, 5}, Case{1, 1}, Case{2, 40}}) {
     SCOPED_TRACE(::testing::Message() << c.width << "x" << c.height);
     const cv::Mat frame = SyntheticFrame(c.width, c.height, c.width + c.height);
     // Colour path: the frame itself as the "illuminated" image.
     FrameFeatures fast;
     ASSERT_TRUE(descriptor->ComputeFromIlluminated(ToUnitFloat(frame), frame, &fast).ok());
-    ExpectMatchesReference(fast, ReferenceFromIlluminated(descriptor->options(),
-                                                          descriptor->filter_bank(),
-                                                          ToUnitFloat(frame), frame));
+    ExpectMatchesReference(
+        fast, ReferenceFromIlluminated(descriptor->options(), descriptor->filter_bank(),
+                                       ToUnitFloat(frame), frame));
     // Single-channel path, hue from the frame.
     cv::Mat grey8;
     cv::cvtColor(frame, grey8, cv::COLOR_BGR2GRAY);
     ASSERT_TRUE(descriptor->ComputeFromIlluminated(ToUnitFloat(grey8), frame, &fast).ok());
-    ExpectMatchesReference(fast, ReferenceFromIlluminated(descriptor->options(),
-                                                          descriptor->filter_bank(),
-                                                          ToUnitFloat(grey8), frame));
+    ExpectMatchesReference(
+        fast, ReferenceFromIlluminated(descriptor->options(), descriptor->filter_bank(),
+                                       ToUnitFloat(grey8), frame));
     // Grey camera frame.
     ASSERT_TRUE(descriptor->ComputeFromIlluminated(ToUnitFloat(grey8), grey8, &fast).ok());
-    ExpectMatchesReference(fast, ReferenceFromIlluminated(descriptor->options(),
-                                                          descriptor->filter_bank(),
-                                                          ToUnitFloat(grey8), grey8));
+    ExpectMatchesReference(
+        fast, ReferenceFromIlluminated(descriptor->options(), descriptor->filter_bank(),
+                                       ToUnitFloat(grey8), grey8));
   }
 }
 
@@ -298,8 +300,8 @@ TEST(BubbleDescriptorTest, MatchesReferenceOnGardensPointForEveryMethod) {
       FrameFeatures fast;
       ASSERT_TRUE(descriptor->Compute(frame, &fast).ok());
       ExpectFiniteNonNegative(fast);
-      ExpectMatchesReference(fast, ReferenceCompute(descriptor->options(),
-                                                    descriptor->filter_bank(), frame));
+      ExpectMatchesReference(
+          fast, ReferenceCompute(descriptor->options(), descriptor->filter_bank(), frame));
     }
   }
   std::printf("largest relative difference fast vs reference so far: %.3g\n",
@@ -449,8 +451,8 @@ TEST(BubbleDescriptorTest, ExtremeFramesGiveFiniteDescriptors) {
         cv::Mat(240, 320, CV_8UC1, cv::Scalar(77)),
     };
     for (const cv::Mat& frame : frames) {
-      SCOPED_TRACE(::testing::Message() << frame.cols << "x" << frame.rows << "x"
-                                      << frame.channels());
+      SCOPED_TRACE(::testing::Message()
+                   << frame.cols << "x" << frame.rows << "x" << frame.channels());
       FrameFeatures features;
       const absl::Status status = descriptor->Compute(frame, &features);
       ASSERT_TRUE(status.ok()) << status;
@@ -467,8 +469,7 @@ TEST(BubbleDescriptorTest, RejectsBadOptions) {
         BubbleDescriptor::Create(options);
     ASSERT_FALSE(descriptor.ok()) << field;
     EXPECT_EQ(descriptor.status().code(), absl::StatusCode::kInvalidArgument);
-    EXPECT_NE(descriptor.status().message().find(field), std::string::npos)
-        << descriptor.status();
+    EXPECT_NE(descriptor.status().message().find(field), std::string::npos) << descriptor.status();
   };
   BubbleDescriptorOptions options;
   options.focal_length_px = 0;
@@ -505,9 +506,10 @@ TEST(BubbleDescriptorTest, RejectsBadFramesAndLeavesTheOutputAlone) {
     EXPECT_NE(status.message().find("frame"), std::string::npos) << status;
   }
   const cv::Mat frame = SyntheticFrame(40, 30, 2);
-  EXPECT_EQ(descriptor->ComputeFromIlluminated(ToUnitFloat(SyntheticFrame(41, 30, 2)), frame,
-                                               &features).code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      descriptor->ComputeFromIlluminated(ToUnitFloat(SyntheticFrame(41, 30, 2)), frame, &features)
+          .code(),
+      absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(descriptor->ComputeFromIlluminated(frame, frame, &features).code(),
             absl::StatusCode::kInvalidArgument);  // 8-bit "illuminated"
   cv::Mat out_of_range = ToUnitFloat(frame) * 2.0;

@@ -21,7 +21,8 @@ namespace {
 
 int AngleDegrees(int index, int length, double focal_length_px) {
   const double offset = index - (length / 2 - 1);
-  return static_cast<int>(std::floor(std::atan2(offset, focal_length_px) * 180.0 / std::numbers::pi));
+  return static_cast<int>(
+      std::floor(std::atan2(offset, focal_length_px) * 180.0 / std::numbers::pi));
 }
 
 // Mean of `values` (CV_64FC1) per (pan, tilt) cell, pixel by pixel, on a
@@ -83,8 +84,7 @@ FrameFeatures ReferenceFromIlluminated(const BubbleDescriptorOptions& options,
                                        const cv::Mat& working_frame) {
   if (illuminated.size() != working_frame.size()) Fail("size mismatch");
   if (working_frame.type() != CV_8UC3 && working_frame.type() != CV_8UC1) Fail("frame type");
-  const double focal =
-      options.focal_length_px * working_frame.cols / options.reference_width;
+  const double focal = options.focal_length_px * working_frame.cols / options.reference_width;
 
   FrameFeatures features;
   // Filter bubbles.
@@ -172,9 +172,9 @@ FrameFeatures ReferenceCompute(const BubbleDescriptorOptions& options, const Fil
                                const cv::Mat& frame) {
   cv::Mat working = frame;
   if (frame.cols > options.working_width) {
-    const int height = std::max(
-        1, static_cast<int>(std::lround(static_cast<double>(frame.rows) * options.working_width /
-                                        frame.cols)));
+    const int height =
+        std::max(1, static_cast<int>(std::lround(static_cast<double>(frame.rows) *
+                                                 options.working_width / frame.cols)));
     cv::resize(frame, working, cv::Size(options.working_width, height), 0, 0, cv::INTER_AREA);
   }
   absl::StatusOr<cv::Mat> illuminated = ApplyIllumination(working, options.illumination);

@@ -132,7 +132,8 @@ TEST(FilterBankTest, CartesianFiltersAreOriented) {
   const SpatialFilter& horizontal = Find(bank, "cartesian_horizontal");
   const cv::Mat vertical_bars = Stripes(/*vertical=*/true, 8.0);
   const cv::Mat horizontal_bars = Stripes(/*vertical=*/false, 8.0);
-  EXPECT_GT(ResponseEnergy(vertical, vertical_bars), 50 * ResponseEnergy(vertical, horizontal_bars));
+  EXPECT_GT(ResponseEnergy(vertical, vertical_bars),
+            50 * ResponseEnergy(vertical, horizontal_bars));
   EXPECT_GT(ResponseEnergy(horizontal, horizontal_bars),
             50 * ResponseEnergy(horizontal, vertical_bars));
 }
