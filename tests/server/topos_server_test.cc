@@ -593,6 +593,42 @@ TEST_F(ToposServerTest, TwoRobotsAtTheSamePlaceLearnItOnce) {
   EXPECT_EQ(places.back().contributing_robots_size(), 2) << places.back().ShortDebugString();
 }
 
+TEST_F(ToposServerTest, ShutdownDrainsOpenStreamsAndStoresTheirSessions) {
+  const topos::v1::Map map = CreateMap("drain");
+  const auto frames = SyntheticRun({0}, 12, 0, map.descriptor_fingerprint());
+  std::string token;
+  grpc::ClientContext context;
+  auto stream = stub_->Navigate(&context);
+  topos::v1::NavigateRequest open;
+  *open.mutable_open() = OpenFor(map.name(), "robot-s");
+  ASSERT_TRUE(stream->Write(open));
+  for (const auto& frame : frames) {
+    topos::v1::NavigateRequest request;
+    *request.mutable_frame() = frame;
+    ASSERT_TRUE(stream->Write(request));
+  }
+  NavigateEvent event;
+  while (stream->Read(&event)) {
+    if (event.has_session_opened()) token = event.session_opened().resume_token();
+    if (event.has_frame_result() && event.frame_result().sequence_number() == frames.size()) break;
+  }
+  // The robot keeps its stream open; the server is told to stop.
+  std::thread stopper([&] { server_->Shutdown(); });
+  while (stream->Read(&event)) {
+  }
+  const grpc::Status ended = stream->Finish();
+  stopper.join();
+  EXPECT_FALSE(ended.ok());
+  server_.reset();
+  Start();
+  topos::v1::OpenSession resume = OpenFor(map.name(), "robot-s");
+  resume.set_resume_token(token);
+  SessionResult resumed = RunSession(stub_.get(), resume, {});
+  ASSERT_TRUE(resumed.status.ok()) << resumed.status.error_message();
+  EXPECT_EQ(resumed.events.front().session_opened().last_processed_sequence_number(),
+            frames.size());
+}
+
 TEST_F(ToposServerTest, GardensPointFramesEndToEnd) {
   TOPOS_REQUIRE_GARDENS_POINT(gp);
   const topos::v1::Map map = CreateMap("gardens-point");
