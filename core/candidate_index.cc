@@ -80,8 +80,8 @@ CandidateIndex::CandidateIndex(int dimension, int projection_dimension)
 }
 
 std::vector<float> CandidateIndex::Project(std::span<const double> standardized) const {
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
-      p(projection_.data(), projection_dimension_, dimension_);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> p(
+      projection_.data(), projection_dimension_, dimension_);
   const Eigen::Map<const Eigen::VectorXd> z(standardized.data(), dimension_);
   const Eigen::VectorXd projected = p * z;
   std::vector<float> out(projection_dimension_);
@@ -97,7 +97,8 @@ void CandidateIndex::Add(std::span<const float> mean) {
 
 void CandidateIndex::Update(int leaf, std::span<const float> mean) {
   const std::vector<float> p = Project(StandardizeForCorrelation(mean));
-  std::copy(p.begin(), p.end(), projected_.begin() + static_cast<size_t>(leaf) * projection_dimension_);
+  std::copy(p.begin(), p.end(),
+            projected_.begin() + static_cast<size_t>(leaf) * projection_dimension_);
 }
 
 std::vector<int> CandidateIndex::Nearest(const std::vector<std::vector<double>>& queries,

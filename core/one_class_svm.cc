@@ -140,8 +140,8 @@ Eigen::VectorXd OneClassDecisionValues(const OneClassSvmModel& model, double gam
   }
   Eigen::VectorXd values = Eigen::VectorXd::Constant(queries.cols(), -model.rho);
   if (model.coefficients.empty() || queries.cols() == 0) return values;
-  const Eigen::Map<const Eigen::VectorXd> alpha(model.coefficients.data(),
-                                                static_cast<Eigen::Index>(model.coefficients.size()));
+  const Eigen::Map<const Eigen::VectorXd> alpha(
+      model.coefficients.data(), static_cast<Eigen::Index>(model.coefficients.size()));
   values.noalias() += RbfKernel(queries, support_vectors, gamma) * alpha;
   return values;
 }

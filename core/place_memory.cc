@@ -169,8 +169,8 @@ absl::StatusOr<PlaceMemory::Query> PlaceMemory::PrepareQuery(const DetectedPlace
   const int n = static_cast<int>(place.descriptors.size());
   if (n == 0) return absl::InvalidArgumentError("descriptors: the place has no frames");
   if (place.frame_ids.size() != place.descriptors.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("frame_ids has ", place.frame_ids.size(),
-                                                   " entries for ", n, " descriptors"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame_ids has ", place.frame_ids.size(), " entries for ", n, " descriptors"));
   }
   Query q;
   q.place = &place;
@@ -211,8 +211,9 @@ absl::StatusOr<PlaceMemory::Query> PlaceMemory::PrepareQuery(const DetectedPlace
   // Means are recomputed from the descriptors (the given ones are only checked
   // for shape), so learned state never depends on a caller's rounding.
   std::vector<float> flat(static_cast<size_t>(n) * d);
-  for (int i = 0; i < n; ++i) std::copy(place.descriptors[i].begin(), place.descriptors[i].end(),
-                                        flat.begin() + static_cast<size_t>(i) * d);
+  for (int i = 0; i < n; ++i)
+    std::copy(place.descriptors[i].begin(), place.descriptors[i].end(),
+              flat.begin() + static_cast<size_t>(i) * d);
   q.mean = MeanOfFrames(flat, d, AllFrames(n));
   int total = 0;
   for (const auto& m : members) total += static_cast<int>(m.size());
@@ -322,7 +323,8 @@ void PlaceMemory::FinishAtLeaf(const Query& query, int leaf, Recognition* out) c
     const std::vector<double> z = StandardizeForCorrelation(p.subplaces[l].mean);
     double f = 0.0;
     for (size_t j = 0; j < query.subs.size(); ++j) {
-      f += query.subs[j].weight * SubplaceScore(query, static_cast<int>(j), z, p.subplaces[l].model);
+      f +=
+          query.subs[j].weight * SubplaceScore(query, static_cast<int>(j), z, p.subplaces[l].model);
     }
     if (f > best_score) {
       best_score = f;
@@ -566,8 +568,8 @@ Decision PlaceMemory::LearnQuery(const Query& query, std::string_view source) {
   FreezeScale(query);
   const int leaf = size();
   const int d = options_.descriptor_length;
-  LearnedPlace p = MakePlace(static_cast<uint64_t>(leaf) + 1, leaf, *query.place, query.mean, d,
-                             source);
+  LearnedPlace p =
+      MakePlace(static_cast<uint64_t>(leaf) + 1, leaf, *query.place, query.mean, d, source);
   std::vector<int> all_subplaces;
   for (const Query::Sub& s : query.subs) {
     all_subplaces.push_back(static_cast<int>(p.subplaces.size()));
@@ -614,7 +616,8 @@ Decision PlaceMemory::MergeQuery(int leaf, const Query& query, std::string_view 
   for (size_t j = 0; j < query.subs.size(); ++j) {
     double best = options_.recognition_threshold;
     for (int l = 0; l < learned_subplaces; ++l) {
-      const double s = SubplaceScore(query, static_cast<int>(j), learned_z[l], p.subplaces[l].model);
+      const double s =
+          SubplaceScore(query, static_cast<int>(j), learned_z[l], p.subplaces[l].model);
       if (s > best) {
         best = s;
         target[j] = l;
@@ -669,8 +672,7 @@ absl::StatusOr<Decision> PlaceMemory::Merge(uint64_t place_id, const DetectedPla
   return MergeQuery(static_cast<int>(place_id - 1), query, source);
 }
 
-absl::StatusOr<Decision> PlaceMemory::Observe(const DetectedPlace& place,
-                                              std::string_view source) {
+absl::StatusOr<Decision> PlaceMemory::Observe(const DetectedPlace& place, std::string_view source) {
   TOPOS_ASSIGN_OR_RETURN(Query query, PrepareQuery(place));
   Recognition recognition = RecognizeQuery(query);
   Decision decision = recognition.recognized
@@ -697,7 +699,8 @@ absl::Status PlaceMemory::BulkLearn(const std::vector<DetectedPlace>& places,
     for (const Query& q : queries) LearnQuery(q, source);
     return absl::OkStatus();
   }
-  if (size() != 0) return absl::FailedPreconditionError("BulkLearn with a hierarchy needs an empty memory");
+  if (size() != 0)
+    return absl::FailedPreconditionError("BulkLearn with a hierarchy needs an empty memory");
   if (hierarchy->size() != static_cast<int>(places.size())) {
     return absl::InvalidArgumentError(absl::StrCat("hierarchy has ", hierarchy->size(),
                                                    " points for ", places.size(), " places"));

@@ -127,7 +127,7 @@ struct LearnedPlace {
 
 // An internal tree node's derived state.
 struct InternalNode {
-  std::vector<float> mean;   // frame-count weighted
+  std::vector<float> mean;  // frame-count weighted
   int64_t frame_count = 0;
   std::vector<FrameRef> sample;  // bottom-K training sample, by priority
   FrameSvm model;

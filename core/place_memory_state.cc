@@ -31,8 +31,8 @@ absl::StatusOr<FrameSvm> SvmFromProto(const topos::v1::OneClassSvmState& in,
                                       const std::string& field) {
   if (in.support_vectors_size() != in.coefficients_size()) {
     return absl::InvalidArgumentError(absl::StrCat(field, ": ", in.support_vectors_size(),
-                                                   " support vectors for ",
-                                                   in.coefficients_size(), " coefficients"));
+                                                   " support vectors for ", in.coefficients_size(),
+                                                   " coefficients"));
   }
   if (!std::isfinite(in.rho())) return absl::InvalidArgumentError(field + ".rho is not finite");
   FrameSvm out;
@@ -44,7 +44,8 @@ absl::StatusOr<FrameSvm> SvmFromProto(const topos::v1::OneClassSvmState& in,
           absl::StrCat(field, ".support_vectors[", i, "] refers to a missing frame"));
     }
     if (!std::isfinite(in.coefficients(i))) {
-      return absl::InvalidArgumentError(absl::StrCat(field, ".coefficients[", i, "] is not finite"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ".coefficients[", i, "] is not finite"));
     }
     out.support.push_back({r.leaf(), r.frame()});
     out.coefficients.push_back(in.coefficients(i));
@@ -115,7 +116,7 @@ absl::StatusOr<topos::v1::LearnedPlaceRecord> PlaceMemory::PlaceRecord(uint64_t 
     topos::v1::LearnedFrame* frame = out.add_frames();
     frame->set_frame_id(p->frame_ids[f]);
     frame->mutable_values()->Add(p->descriptors.begin() + f * d,
-                                     p->descriptors.begin() + (f + 1) * d);
+                                 p->descriptors.begin() + (f + 1) * d);
   }
   for (const LearnedSubplace& s : p->subplaces) {
     topos::v1::LearnedSubplace* sub = out.add_subplaces();
@@ -175,7 +176,8 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
   if (n > 0) {
     if (!state.scale_frozen() || !std::isfinite(state.scale_low()) ||
         !std::isfinite(state.scale_high()) || !(state.scale_high() > state.scale_low())) {
-      return absl::InvalidArgumentError("scale_low/scale_high: not a frozen, finite, increasing pair");
+      return absl::InvalidArgumentError(
+          "scale_low/scale_high: not a frozen, finite, increasing pair");
     }
     memory.scale_frozen_ = true;
     memory.scale_low_ = state.scale_low();
@@ -189,7 +191,8 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
   for (int i = 0; i < n; ++i) {
     const topos::v1::LearnedPlaceRecord& r = state.places(i);
     const std::string field = absl::StrCat("places[", i, "]");
-    if (r.leaf_index() != static_cast<uint32_t>(i) || r.place_id() != static_cast<uint64_t>(i) + 1) {
+    if (r.leaf_index() != static_cast<uint32_t>(i) ||
+        r.place_id() != static_cast<uint64_t>(i) + 1) {
       return absl::InvalidArgumentError(field + ": leaf_index/place_id out of sequence");
     }
     TOPOS_RETURN_IF_ERROR(CheckFinite(r.anchor_mean(), d, field + ".anchor_mean"));
@@ -200,8 +203,8 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
     p.leaf = i;
     p.descriptors.reserve(static_cast<size_t>(r.frames_size()) * d);
     for (int f = 0; f < r.frames_size(); ++f) {
-      TOPOS_RETURN_IF_ERROR(CheckFinite(r.frames(f).values(), d,
-                                        absl::StrCat(field, ".frames[", f, "].descriptor")));
+      TOPOS_RETURN_IF_ERROR(
+          CheckFinite(r.frames(f).values(), d, absl::StrCat(field, ".frames[", f, "].descriptor")));
       p.frame_ids.push_back(r.frames(f).frame_id());
       p.descriptors.insert(p.descriptors.end(), r.frames(f).values().begin(),
                            r.frames(f).values().end());
@@ -232,10 +235,9 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
     LearnedPlace& p = memory.places_[i];
     TOPOS_ASSIGN_OR_RETURN(p.model, SvmFromProto(r.model(), frame_counts, field + ".model"));
     for (int s = 0; s < r.subplaces_size(); ++s) {
-      TOPOS_ASSIGN_OR_RETURN(
-          p.subplaces[s].model,
-          SvmFromProto(r.subplaces(s).model(), frame_counts,
-                       absl::StrCat(field, ".subplaces[", s, "].model")));
+      TOPOS_ASSIGN_OR_RETURN(p.subplaces[s].model,
+                             SvmFromProto(r.subplaces(s).model(), frame_counts,
+                                          absl::StrCat(field, ".subplaces[", s, "].model")));
     }
   }
 
@@ -256,7 +258,8 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
   }
   absl::StatusOr<PlaceTree> tree =
       PlaceTree::FromArrays(d, std::move(anchors), std::move(pointer), std::move(height));
-  if (!tree.ok()) return absl::InvalidArgumentError(absl::StrCat("nodes: ", tree.status().message()));
+  if (!tree.ok())
+    return absl::InvalidArgumentError(absl::StrCat("nodes: ", tree.status().message()));
   memory.tree_ = *std::move(tree);
 
   // Derived state, bottom-up; stored models are kept, never retrained.

@@ -84,8 +84,8 @@ std::pair<TreeNode, TreeNode> PlaceTree::Children(int key) const {
   const TreeNode left = own.empty() ? TreeNode::Leaf(key) : TreeNode::Internal(own.back());
   const int leader = pointer(key);
   const size_t position = PositionInLeader(key);
-  const TreeNode right = position == 0 ? TreeNode::Leaf(leader)
-                                       : TreeNode::Internal(led_by_[leader][position - 1]);
+  const TreeNode right =
+      position == 0 ? TreeNode::Leaf(leader) : TreeNode::Internal(led_by_[leader][position - 1]);
   return {left, right};
 }
 

@@ -83,8 +83,7 @@ class PlaceTree {
   // values, leaf-major. INVALID_ARGUMENT for inconsistent arrays (see
   // SlinkHierarchy::FromArrays) or a wrong anchor size.
   static absl::StatusOr<PlaceTree> FromArrays(int dimension, std::vector<float> anchors,
-                                              std::vector<int> pointer,
-                                              std::vector<double> height);
+                                              std::vector<int> pointer, std::vector<double> height);
 
  private:
   // Orders internal keys by (height, key).

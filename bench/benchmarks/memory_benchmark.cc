@@ -11,10 +11,11 @@
 //
 // Because the embedding is isometric, the Euclidean distances between place
 // means equal (up to float rounding) the 2-D distances between positions, so
-// the fixture gets the exact single-linkage hierarchy from a Delaunay
-// triangulation (cv::Subdiv2D; the Euclidean MST is a subgraph of it) and
-// Kruskal, in O(N log N), instead of SLINK's O(N² d), and hands it to
-// PlaceMemory::BulkLearn. Each fixture is built once per process and reused.
+// the fixture gets the exact single-linkage hierarchy from Kruskal's MST over
+// the 2-D neighbour pairs (a grid of about one place per cell, pairs within 3
+// cells; the build checks that every MST edge is shorter than that reach, which
+// makes the MST exact), in O(N log N) instead of SLINK's O(N² d), and hands it
+// to PlaceMemory::BulkLearn. Each fixture is built once per process and reused.
 //
 // Each benchmark iteration runs a batch of operations (50 recognitions or 20
 // learns), each timed here, so the percentiles have samples even when a
@@ -27,17 +28,17 @@
 #pragma GCC diagnostic ignored "-Wuninitialized"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
-#include <string>
-#include <array>
 #include <map>
 #include <memory>
 #include <numeric>
 #include <random>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -45,7 +46,6 @@
 #include "core/detected_place.h"
 #include "core/place_memory.h"
 #include "core/slink.h"
-#include "opencv2/imgproc.hpp"
 
 namespace topos {
 namespace {
@@ -88,7 +88,8 @@ class SyntheticMap {
   std::vector<double> Mean(int place) const {
     std::vector<double> m(profile_);
     for (int i = 0; i < kDim; ++i) {
-      m[i] += kEmbeddingScale * (positions_[place][0] * axes_[0][i] + positions_[place][1] * axes_[1][i]);
+      m[i] += kEmbeddingScale *
+              (positions_[place][0] * axes_[0][i] + positions_[place][1] * axes_[1][i]);
     }
     return m;
   }
@@ -125,31 +126,37 @@ class SyntheticMap {
   // clusters with highest leaves a < b sets π(a) = b, λ(a) = height).
   absl::StatusOr<SlinkHierarchy> Hierarchy() const {
     const int n = size();
-    cv::Subdiv2D subdiv(cv::Rect(-2, -2, 4, 4));
-    std::unordered_map<uint64_t, int> by_position;
-    auto key = [](float x, float y) {
-      uint32_t bx, by;
-      std::memcpy(&bx, &x, 4);
-      std::memcpy(&by, &y, 4);
-      return (uint64_t{bx} << 32) | by;
+    // Candidate edges: every pair in the same or a nearby cell of a grid with
+    // about one place per cell, i.e. every pair closer than kReach cells.
+    constexpr int kReach = 3;
+    const int cells = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(n))));
+    const double cell = 2.0 / cells;
+    auto cell_of = [&](float v) {
+      return std::clamp(static_cast<int>((v + 1.0f) / cell), 0, cells - 1);
     };
+    std::vector<std::vector<int>> grid(static_cast<size_t>(cells) * cells);
     for (int i = 0; i < n; ++i) {
-      subdiv.insert(cv::Point2f(positions_[i][0], positions_[i][1]));
-      by_position[key(positions_[i][0], positions_[i][1])] = i;
+      grid[static_cast<size_t>(cell_of(positions_[i][1])) * cells + cell_of(positions_[i][0])]
+          .push_back(i);
     }
-    std::vector<cv::Vec4f> edges;
-    subdiv.getEdgeList(edges);
     struct Edge {
       double w;
       int u, v;
     };
     std::vector<Edge> weighted;
-    for (const cv::Vec4f& e : edges) {
-      const auto a = by_position.find(key(e[0], e[1]));
-      const auto b = by_position.find(key(e[2], e[3]));
-      if (a == by_position.end() || b == by_position.end()) continue;  // virtual vertex
-      weighted.push_back({Distance(a->second, b->second), a->second, b->second});
+    for (int i = 0; i < n; ++i) {
+      const int cx = cell_of(positions_[i][0]), cy = cell_of(positions_[i][1]);
+      for (int y = std::max(0, cy - kReach); y <= std::min(cells - 1, cy + kReach); ++y) {
+        for (int x = std::max(0, cx - kReach); x <= std::min(cells - 1, cx + kReach); ++x) {
+          for (int j : grid[static_cast<size_t>(y) * cells + x]) {
+            if (j > i) weighted.push_back({Distance(i, j), i, j});
+          }
+        }
+      }
     }
+    // Every pair closer than this is a candidate, so a spanning tree of
+    // shorter candidate edges is the exact MST (Kruskal never reaches the rest).
+    const double exact_below = kEmbeddingScale * kReach * cell;
     std::sort(weighted.begin(), weighted.end(), [](const Edge& x, const Edge& y) {
       return x.w < y.w || (x.w == y.w && (x.u < y.u || (x.u == y.u && x.v < y.v)));
     });
@@ -165,6 +172,7 @@ class SyntheticMap {
     std::iota(pointer.begin(), pointer.end(), 0);
     height.assign(n, std::numeric_limits<double>::infinity());
     int merges = 0;
+    double longest = 0.0;
     for (const Edge& e : weighted) {
       const int ru = find(e.u), rv = find(e.v);
       if (ru == rv) continue;
@@ -172,11 +180,15 @@ class SyntheticMap {
       const int b = std::max(highest[ru], highest[rv]);
       pointer[a] = b;
       height[a] = e.w;
+      longest = std::max(longest, e.w);
       parent[ru] = rv;
       highest[rv] = b;
       ++merges;
     }
-    if (merges != n - 1) return absl::InternalError("Delaunay graph is not connected");
+    if (merges != n - 1) return absl::InternalError("candidate graph is not connected");
+    if (longest >= exact_below && cells > 2 * kReach + 1) {
+      return absl::InternalError("an MST edge is longer than the candidate reach");
+    }
     return SlinkHierarchy::FromArrays(std::move(pointer), std::move(height));
   }
 
@@ -212,7 +224,8 @@ Fixture& GetFixture(int n) {
   absl::StatusOr<SlinkHierarchy> hierarchy = f.map->Hierarchy();
   absl::StatusOr<PlaceMemory> memory = PlaceMemory::Create({});
   if (!hierarchy.ok() || !memory.ok()) {
-    f.error = std::string(hierarchy.ok() ? memory.status().message() : hierarchy.status().message());
+    f.error =
+        std::string(hierarchy.ok() ? memory.status().message() : hierarchy.status().message());
     return f;
   }
   if (absl::Status s = memory->BulkLearn(places, "bench", &*hierarchy); !s.ok()) {
@@ -220,8 +233,7 @@ Fixture& GetFixture(int n) {
     return f;
   }
   f.memory = std::make_unique<PlaceMemory>(*std::move(memory));
-  f.build_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  f.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return f;
 }
 
@@ -242,7 +254,8 @@ void BM_Recognize(benchmark::State& state) {
     return;
   }
   std::vector<DetectedPlace> queries;
-  for (int q = 0; q < 64; ++q) queries.push_back(f.map->Frames((q * 7919) % n, kQueryFrames, 777 + q));
+  for (int q = 0; q < 64; ++q)
+    queries.push_back(f.map->Frames((q * 7919) % n, kQueryFrames, 777 + q));
   std::vector<double> ms;
   int recognised = 0;
   size_t next = 0;
@@ -250,7 +263,9 @@ void BM_Recognize(benchmark::State& state) {
     for (int op = 0; op < kRecognizeBatch; ++op) {
       const auto start = std::chrono::steady_clock::now();
       absl::StatusOr<Recognition> r = f.memory->Recognize(queries[next++ % queries.size()]);
-      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+      ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+              .count());
       if (!r.ok()) {
         state.SkipWithError(std::string(r.status().message()).c_str());
         return;
@@ -289,7 +304,9 @@ void BM_Learn(benchmark::State& state) {
       state.ResumeTiming();
       const auto start = std::chrono::steady_clock::now();
       absl::StatusOr<Decision> d = memory.Learn(place, "bench");
-      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+      ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+              .count());
       if (!d.ok()) {
         state.SkipWithError(std::string(d.status().message()).c_str());
         return;
@@ -302,10 +319,15 @@ void BM_Learn(benchmark::State& state) {
   state.counters["bytes_per_place"] = static_cast<double>(memory.MemoryBytes()) / memory.size();
 }
 
-BENCHMARK(BM_Recognize)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000)->Arg(100000)
+BENCHMARK(BM_Recognize)
+    ->Arg(10)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Learn)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000)->Arg(100000)
-    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Learn)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(
+    benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace topos

@@ -76,7 +76,8 @@ struct LibsvmReference {
 
 Eigen::MatrixXd Columns(const Eigen::MatrixXd& m, const std::vector<int>& indices) {
   Eigen::MatrixXd out(m.rows(), static_cast<Eigen::Index>(indices.size()));
-  for (size_t i = 0; i < indices.size(); ++i) out.col(static_cast<Eigen::Index>(i)) = m.col(indices[i]);
+  for (size_t i = 0; i < indices.size(); ++i)
+    out.col(static_cast<Eigen::Index>(i)) = m.col(indices[i]);
   return out;
 }
 
@@ -147,8 +148,7 @@ TEST(OneClassSvmTest, RejectsBadInput) {
   EXPECT_NE(TrainOneClassSvm(train, bad_nu).status().message().find("nu"), std::string::npos);
   OneClassSvmParams bad_gamma;
   bad_gamma.gamma = -1.0;
-  EXPECT_NE(TrainOneClassSvm(train, bad_gamma).status().message().find("gamma"),
-            std::string::npos);
+  EXPECT_NE(TrainOneClassSvm(train, bad_gamma).status().message().find("gamma"), std::string::npos);
   EXPECT_EQ(TrainOneClassSvm(Eigen::MatrixXd(4, 0), {}).status().code(),
             absl::StatusCode::kInvalidArgument);
   Eigen::MatrixXd with_nan = train;

@@ -409,8 +409,8 @@ std::vector<DetectedPlace> Stream() {
   std::vector<DetectedPlace> s;
   for (int i = 0; i < 14; ++i) {
     const uint32_t seed = i < 9 ? i + 1 : (i % 3) + 2;  // revisits at the end
-    s.push_back(MakePlace(seed, i % 4 == 0 ? std::vector<int>{7, 7} : std::vector<int>{9},
-                          500 + i, 100 * i));
+    s.push_back(MakePlace(seed, i % 4 == 0 ? std::vector<int>{7, 7} : std::vector<int>{9}, 500 + i,
+                          100 * i));
   }
   return s;
 }
@@ -516,8 +516,8 @@ TEST(PlaceMemoryTest, CorruptStateIsRejected) {
 
 TEST(PlaceMemoryTest, BulkLearnEqualsSuccessiveLearns) {
   std::vector<DetectedPlace> places;
-  for (int s = 1; s <= 12; ++s) places.push_back(MakePlace(s, s % 3 ? std::vector<int>{8}
-                                                                    : std::vector<int>{5, 5}, s));
+  for (int s = 1; s <= 12; ++s)
+    places.push_back(MakePlace(s, s % 3 ? std::vector<int>{8} : std::vector<int>{5, 5}, s));
   PlaceMemory sequential = NewMemory();
   for (const DetectedPlace& p : places) ASSERT_TRUE(sequential.Learn(p, "bulk").ok());
   PlaceMemory bulk = NewMemory();
@@ -597,8 +597,8 @@ TEST(PlaceMemoryTest, DefaultVotesOnRealDescriptors) {
   ASSERT_TRUE(same.ok() && other.ok());
   ASSERT_EQ(same->path.size(), 1u);
   ASSERT_EQ(other->path.size(), 1u);
-  std::printf("real descriptors: g(same place) = %.3f, g(other place) = %.3f\n", same->path[0].score,
-              other->path[0].score);
+  std::printf("real descriptors: g(same place) = %.3f, g(other place) = %.3f\n",
+              same->path[0].score, other->path[0].score);
   EXPECT_TRUE(same->recognized);
   EXPECT_GT(same->path[0].score, 1.8);
   EXPECT_FALSE(other->recognized);

@@ -128,8 +128,8 @@ TEST(PlaceTreeTest, FromArraysRestoresTheSameTree) {
     anchors.insert(anchors.end(), p.begin(), p.end());
     tree.AddLeaf(p);
   }
-  absl::StatusOr<PlaceTree> restored = PlaceTree::FromArrays(
-      kDim, anchors, tree.slink().pointer(), tree.slink().height());
+  absl::StatusOr<PlaceTree> restored =
+      PlaceTree::FromArrays(kDim, anchors, tree.slink().pointer(), tree.slink().height());
   ASSERT_TRUE(restored.ok()) << restored.status();
   EXPECT_EQ(AllMembers(*restored), AllMembers(tree));
   for (int k = 0; k < tree.internal_count(); ++k) {
