@@ -1,8 +1,10 @@
 // topos-sim: renders a synthetic indoor site under one lighting condition.
 //
 //   topos-sim --out DIR --condition cloudy|sunny|night [--frames N]
-//             [--width W --height H --focal F] [--seed S]
+//             [--width W --height H --focal F] [--seed S] [--route-offset M]
 //
+// --route-offset starts the walk M metres further along the route: a
+// revisit whose poses differ from a first traversal of the same seed.
 // Writes DIR/frame_00000.png ... and DIR/labels.csv (frame,index,
 // place_label,x,y,heading). See bench/lib/synthetic_site.h for the site.
 #include <charconv>
@@ -19,7 +21,7 @@ namespace {
 
 constexpr char kUsage[] =
     "usage: topos-sim --out DIR --condition cloudy|sunny|night [--frames N]\n"
-    "                 [--width W --height H --focal F] [--seed S]\n";
+    "                 [--width W --height H --focal F] [--seed S] [--route-offset M]\n";
 
 absl::Status ParseArgs(int argc, char** argv, topos::bench::SiteOptions* options,
                        std::string* out_dir) {
@@ -48,6 +50,8 @@ absl::Status ParseArgs(int argc, char** argv, topos::bench::SiteOptions* options
       if (!absl::SimpleAtoi(value, &options->height)) return bad();
     } else if (flag == "--focal") {
       if (!absl::SimpleAtod(value, &options->focal_px)) return bad();
+    } else if (flag == "--route-offset") {
+      if (!absl::SimpleAtod(value, &options->route_offset_m)) return bad();
     } else if (flag == "--seed") {
       if (!absl::SimpleAtoi(value, &options->seed)) return bad();
     } else {
