@@ -90,13 +90,14 @@ absl::Status CheckFrame(const cv::Mat& frame, const char* what) {
 }
 
 // True when every value of a CV_32F image is in [0, 1] (NaN is not).
-// Eigen's vectorised reductions; cv::checkRange costs ~10 times more.
+// Eigen's vectorised reductions (a NaN anywhere makes the row sum NaN);
+// cv::checkRange costs ~10 times more.
 bool AllInUnitInterval(const cv::Mat& image) {
   const int n = image.cols * image.channels();
   for (int i = 0; i < image.rows; ++i) {
     const Eigen::Map<const Eigen::ArrayXf> row(image.ptr<float>(i), n);
-    if (!(row.minCoeff<Eigen::PropagateNaN>() >= 0.0f) ||
-        !(row.maxCoeff<Eigen::PropagateNaN>() <= 1.0f + 1e-6f)) {
+    if (!std::isfinite(row.sum()) || !(row.minCoeff() >= 0.0f) ||
+        !(row.maxCoeff() <= 1.0f + 1e-6f)) {
       return false;
     }
   }

@@ -515,6 +515,10 @@ TEST(BubbleDescriptorTest, RejectsBadFramesAndLeavesTheOutputAlone) {
   cv::Mat out_of_range = ToUnitFloat(frame) * 2.0;
   EXPECT_EQ(descriptor->ComputeFromIlluminated(out_of_range, frame, &features).code(),
             absl::StatusCode::kInvalidArgument);
+  cv::Mat with_nan = ToUnitFloat(frame);
+  with_nan.at<cv::Vec3f>(7, 9)[1] = std::nanf("");
+  EXPECT_EQ(descriptor->ComputeFromIlluminated(with_nan, frame, &features).code(),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(features.value_mean, 42.0f);
   EXPECT_TRUE(features.descriptor.empty());
 }
