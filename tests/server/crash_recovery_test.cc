@@ -5,6 +5,7 @@
 // The resulting map must equal that of a clean, uninterrupted run.
 #include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <condition_variable>
@@ -116,6 +117,8 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
     clean_frames = FrameCount(stub.get());
   }
   ASSERT_GE(clean_places.size(), 4u) << "the stream should learn several places";
+  std::printf("clean run: %zu places from %lld frames\n", clean_places.size(),
+              static_cast<long long>(clean_frames));
   ASSERT_EQ(clean_frames, static_cast<int64_t>(frames.size()));
 
   for (const int kill_after_ack : {2, 5, 9}) {
@@ -159,8 +162,8 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
       }
       {
         std::unique_lock<std::mutex> lock(mu);
-        ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(20),
-                                [&] { return acks >= kill_after_ack; }))
+        ASSERT_TRUE(
+            cv.wait_for(lock, std::chrono::seconds(20), [&] { return acks >= kill_after_ack; }))
             << "only " << acks << " acknowledgements arrived";
       }
       const int wait_status = server->KillAndWait(SIGKILL);
@@ -194,11 +197,13 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
       NavigateEvent event;
       while (stream->Read(&event)) events.push_back(event);
     });
-    // Resend everything after the last acknowledgement the client saw; the
-    // server skips what it had already stored as duplicates.
+    // Resend from a little before the last acknowledgement the client saw,
+    // as a robot unsure of it would; the server must skip what it had
+    // already stored as duplicates.
+    const uint64_t first_resent = last_ack > 4 ? last_ack - 3 : 1;
     int resent = 0;
     for (const auto& frame : frames) {
-      if (frame.sequence_number() <= last_ack) continue;
+      if (frame.sequence_number() < first_resent) continue;
       topos::v1::NavigateRequest request;
       *request.mutable_frame() = frame;
       if (!stream->Write(request)) break;
@@ -217,7 +222,7 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
     }
     EXPECT_EQ(results, resent);
     EXPECT_EQ(errors, 0);
-    EXPECT_EQ(duplicates, static_cast<int>(processed - last_ack));
+    EXPECT_EQ(duplicates, static_cast<int>(processed - first_resent + 1));
 
     const PlaceMembers places = ListAll(stub.get());
     for (const auto& name : learned_before_kill) {
@@ -225,11 +230,11 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
     }
     EXPECT_EQ(places, clean_places) << "the crashed run's map differs from the clean run's";
     EXPECT_EQ(FrameCount(stub.get()), clean_frames) << "frames lost or counted twice";
-    std::printf("kill after ack %d (seq %llu): %zu places learned before the kill, server had "
-                "stored up to %llu, %d frames resent, %d duplicates\n",
-                kill_after_ack, static_cast<unsigned long long>(last_ack),
-                learned_before_kill.size(), static_cast<unsigned long long>(processed), resent,
-                duplicates);
+    std::printf(
+        "kill after ack %d (seq %llu): %zu places learned before the kill, server had "
+        "stored up to %llu, %d frames resent, %d duplicates\n",
+        kill_after_ack, static_cast<unsigned long long>(last_ack), learned_before_kill.size(),
+        static_cast<unsigned long long>(processed), resent, duplicates);
   }
 }
 

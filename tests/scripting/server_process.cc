@@ -1,0 +1,91 @@
+#include "tests/scripting/server_process.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+
+namespace topos::testing {
+
+std::string ServerBinaryPath() { return std::string(TOPOS_BINARY_DIR) + "/bin/topos-server"; }
+
+absl::StatusOr<std::unique_ptr<ServerProcess>> ServerProcess::Start(
+    const std::string& binary, const std::string& data_dir,
+    const std::vector<std::string>& extra_flags, int startup_timeout_ms) {
+  if (access(binary.c_str(), X_OK) != 0) {
+    return absl::NotFoundError(absl::StrCat("server binary ", binary, " is not executable"));
+  }
+  std::vector<std::string> args = {binary, "--listen", "127.0.0.1:0", "--data-dir", data_dir};
+  args.insert(args.end(), extra_flags.begin(), extra_flags.end());
+  std::vector<char*> argv;
+  for (std::string& arg : args) argv.push_back(arg.data());
+  argv.push_back(nullptr);
+
+  int out[2];
+  if (pipe2(out, O_CLOEXEC) != 0) return absl::InternalError("pipe2 failed");
+  const pid_t pid = fork();
+  if (pid < 0) {
+    close(out[0]);
+    close(out[1]);
+    return absl::InternalError("fork failed");
+  }
+  if (pid == 0) {
+    // Child: stdout into the pipe, stderr stays the test's (visible in logs).
+    dup2(out[1], STDOUT_FILENO);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  close(out[1]);
+
+  // Read until the "listening on port N" line; the server prints nothing
+  // else on stdout before it.
+  std::string output;
+  const auto give_up =
+      std::chrono::steady_clock::now() + std::chrono::milliseconds(startup_timeout_ms);
+  const std::string marker = "listening on port ";
+  for (;;) {
+    const size_t at = output.find(marker);
+    if (at != std::string::npos && output.find('\n', at) != std::string::npos) {
+      const int port = std::atoi(output.c_str() + at + marker.size());
+      if (port <= 0) break;
+      return std::unique_ptr<ServerProcess>(new ServerProcess(pid, out[0], port));
+    }
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        give_up - std::chrono::steady_clock::now());
+    if (left.count() <= 0) break;
+    pollfd fd{out[0], POLLIN, 0};
+    if (poll(&fd, 1, static_cast<int>(left.count())) <= 0) break;
+    char buffer[512];
+    const ssize_t n = read(out[0], buffer, sizeof(buffer));
+    if (n <= 0) break;  // the server exited
+    output.append(buffer, static_cast<size_t>(n));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  close(out[0]);
+  return absl::UnavailableError(
+      absl::StrCat("topos-server did not report its port; stdout was: '", output, "'"));
+}
+
+int ServerProcess::KillAndWait(int signal) {
+  if (pid_ <= 0) return -1;
+  kill(pid_, signal);
+  int status = 0;
+  waitpid(pid_, &status, 0);
+  pid_ = -1;
+  return status;
+}
+
+ServerProcess::~ServerProcess() {
+  KillAndWait(SIGKILL);
+  close(stdout_fd_);
+}
+
+}  // namespace topos::testing
