@@ -7,8 +7,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <condition_variable>
+#include <fstream>
+#include <functional>
+#include <iterator>
 #include <map>
 #include <mutex>
 #include <set>
@@ -28,6 +30,8 @@ using topos::v1::NavigateEvent;
 
 constexpr char kMapId[] = "crash";
 constexpr char kRobot[] = "robot-k";
+// Frames of the GardensPoint walk used (the server decodes each JPEG).
+constexpr size_t kGardensPointFrames = 120;
 
 // Six places of 20 coherent frames, each followed by 6 transition frames:
 // 156 frames, and (with the default checkpoint interval of 16) an
@@ -74,29 +78,24 @@ int64_t FrameCount(topos::v1::Topos::Stub* stub) {
   return map.frame_count();
 }
 
-class CrashRecoveryTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    if (access(ServerBinaryPath().c_str(), X_OK) != 0) {
-      GTEST_SKIP() << ServerBinaryPath() << " is not built; build the topos-server target";
-    }
-  }
+std::unique_ptr<ServerProcess> StartServer(const std::string& data_dir) {
+  auto server = ServerProcess::Start(ServerBinaryPath(), data_dir, {"--worker-threads", "2"});
+  EXPECT_TRUE(server.ok()) << server.status();
+  return server.ok() ? *std::move(server) : nullptr;
+}
 
-  std::unique_ptr<ServerProcess> StartServer(const std::string& data_dir) {
-    auto server = ServerProcess::Start(ServerBinaryPath(), data_dir, {"--worker-threads", "2"});
-    EXPECT_TRUE(server.ok()) << server.status();
-    return server.ok() ? *std::move(server) : nullptr;
-  }
+// Creates the map through the client library; returns its fingerprint.
+uint64_t CreateMap(client::NavigationClient* navigation) {
+  auto map = navigation->GetOrCreateMap(kMapId, topos::v1::MapConfig());
+  EXPECT_TRUE(map.ok()) << map.status();
+  return map.ok() ? map->descriptor_fingerprint() : 0;
+}
 
-  // Creates the map through the client library; returns its fingerprint.
-  static uint64_t CreateMap(client::NavigationClient* navigation) {
-    auto map = navigation->GetOrCreateMap(kMapId, topos::v1::MapConfig());
-    EXPECT_TRUE(map.ok()) << map.status();
-    return map.ok() ? map->descriptor_fingerprint() : 0;
-  }
-};
-
-TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing) {
+// Runs `frames` (made from the map's descriptor fingerprint) once cleanly,
+// then once per kill point with a SIGKILL after that many acknowledgements,
+// and checks that every crashed run ends with the clean run's map.
+void CheckCrashRecovery(const std::function<std::vector<topos::v1::Frame>(uint64_t)>& make_frames,
+                        const std::vector<int>& kill_points, size_t min_places) {
   // The reference: the same frames into a fresh data directory, no crash.
   PlaceMembers clean_places;
   int64_t clean_frames = 0;
@@ -107,7 +106,7 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
     ASSERT_NE(server, nullptr);
     auto navigation = client::NavigationClient::Create(server->target());
     ASSERT_TRUE(navigation.ok()) << navigation.status();
-    frames = Stream(CreateMap(navigation->get()));
+    frames = make_frames(CreateMap(navigation->get()));
     auto session = (*navigation)->OpenSession(kMapId, kRobot, nullptr);
     ASSERT_TRUE(session.ok()) << session.status();
     for (const auto& frame : frames) ASSERT_TRUE((*session)->Send(frame).ok());
@@ -116,12 +115,12 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
     clean_places = ListAll(stub.get());
     clean_frames = FrameCount(stub.get());
   }
-  ASSERT_GE(clean_places.size(), 4u) << "the stream should learn several places";
+  ASSERT_GE(clean_places.size(), min_places) << "the stream should learn several places";
   std::printf("clean run: %zu places from %lld frames\n", clean_places.size(),
               static_cast<long long>(clean_frames));
   ASSERT_EQ(clean_frames, static_cast<int64_t>(frames.size()));
 
-  for (const int kill_after_ack : {2, 5, 9}) {
+  for (const int kill_after_ack : kill_points) {
     SCOPED_TRACE("SIGKILL after acknowledgement " + std::to_string(kill_after_ack));
     ScratchDir dir;
     const std::string data_dir = (dir.path() / "db").string();
@@ -140,7 +139,7 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
     {
       auto navigation = client::NavigationClient::Create(server->target());
       ASSERT_TRUE(navigation.ok()) << navigation.status();
-      ASSERT_EQ(Stream(CreateMap(navigation->get())).size(), frames.size());
+      ASSERT_EQ(make_frames(CreateMap(navigation->get())).size(), frames.size());
       auto session = (*navigation)->OpenSession(kMapId, kRobot, [&](const NavigateEvent& event) {
         std::lock_guard<std::mutex> lock(mu);
         if (acks >= kill_after_ack) return;  // after the kill point: not "received"
@@ -236,6 +235,40 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
         kill_after_ack, static_cast<unsigned long long>(last_ack), learned_before_kill.size(),
         static_cast<unsigned long long>(processed), resent, duplicates);
   }
+}
+
+class CrashRecoveryTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (access(ServerBinaryPath().c_str(), X_OK) != 0) {
+      GTEST_SKIP() << ServerBinaryPath() << " is not built; build the topos-server target";
+    }
+  }
+};
+
+TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing) {
+  CheckCrashRecovery(Stream, {2, 5, 9}, 4);
+}
+
+// The same with camera frames: GardensPoint day_right JPEGs, decoded and
+// described by the server (a kill can land in the middle of that work).
+TEST_F(CrashRecoveryTest, SigkillDuringAGardensPointWalk) {
+  TOPOS_REQUIRE_GARDENS_POINT(gp);
+  const auto files = ListImages(gp / "day_right");
+  ASSERT_GE(files.size(), kGardensPointFrames);
+  std::vector<topos::v1::Frame> walk;
+  for (size_t i = 0; i < kGardensPointFrames; ++i) {
+    std::ifstream in(files[i], std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_FALSE(bytes.empty()) << files[i];
+    topos::v1::Frame frame;
+    frame.set_sequence_number(i + 1);
+    frame.mutable_encoded_image()->set_data(std::move(bytes));
+    frame.mutable_encoded_image()->set_width(960);
+    frame.mutable_encoded_image()->set_height(540);
+    walk.push_back(std::move(frame));
+  }
+  CheckCrashRecovery([&](uint64_t) { return walk; }, {3}, 1);
 }
 
 }  // namespace
