@@ -22,6 +22,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "bench/lib/evaluation.h"
+#include "core/allocator_tuning.h"
 #include "core/illumination.h"
 #include "google/protobuf/text_format.h"
 #include "server/map_settings.h"
@@ -191,6 +192,7 @@ absl::Status Run(const Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  topos::TuneAllocatorForFrames();
   Args args;
   if (absl::Status s = Parse(argc, argv, &args); !s.ok()) {
     if (absl::IsCancelled(s)) {

@@ -133,9 +133,14 @@ struct NavigationSession::State {
   }
 
   // Opens a stream and the session on it; on success starts the reader and
-  // re-sends what the server has not processed.
-  grpc::Status Connect() {
+  // re-sends what the server has not processed. Gives up with UNAVAILABLE
+  // when no connection is up by `give_up` (wait_for_ready alone would wait
+  // for a dead server forever).
+  grpc::Status Connect(std::chrono::system_clock::time_point give_up) {
     JoinReader();
+    if (!client->channel->WaitForConnected(give_up)) {
+      return grpc::Status(grpc::StatusCode::UNAVAILABLE, "server unreachable");
+    }
     context = std::make_unique<grpc::ClientContext>();
     context->set_wait_for_ready(true);
     stream = client->stub->Navigate(context.get());
@@ -182,17 +187,17 @@ struct NavigationSession::State {
   absl::Status Reconnect() {
     if (context) context->TryCancel();
     JoinReader();
-    const auto give_up = std::chrono::steady_clock::now() + client->options.reconnect_budget;
+    const auto give_up = std::chrono::system_clock::now() + client->options.reconnect_budget;
     std::chrono::milliseconds backoff(100);
     for (;;) {
-      grpc::Status s = Connect();
+      grpc::Status s = Connect(give_up);
       if (s.ok()) {
         std::lock_guard<std::mutex> lock(mu);
         ++reconnects;
         return absl::OkStatus();
       }
       if (!IsRetryable(s.error_code())) return ToAbsl(s);
-      if (std::chrono::steady_clock::now() + backoff > give_up) {
+      if (std::chrono::system_clock::now() + backoff > give_up) {
         return absl::UnavailableError(absl::StrCat("reconnect budget exhausted: ", s.error_message()));
       }
       std::this_thread::sleep_for(backoff);
@@ -215,7 +220,8 @@ absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationClient::OpenSession
   state->map = absl::StrCat("maps/", map_id);
   state->robot_id = robot_id;
   state->on_event = std::move(on_event);
-  grpc::Status s = state->Connect();
+  grpc::Status s =
+      state->Connect(std::chrono::system_clock::now() + impl_->options.reconnect_budget);
   if (!s.ok()) return ToAbsl(s);
   return std::unique_ptr<NavigationSession>(new NavigationSession(std::move(state)));
 }

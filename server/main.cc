@@ -10,11 +10,13 @@
 #include <string>
 #include <vector>
 
+#include "core/allocator_tuning.h"
 #include "server/server_options.h"
 #include "server/topos_server.h"
 
 int main(int argc, char** argv) {
   using topos::server::ServerOptions;
+  topos::TuneAllocatorForFrames();
   // Block the stop signals before any thread starts, so every thread
   // inherits the mask and main alone receives them in sigwait.
   sigset_t stop_signals;

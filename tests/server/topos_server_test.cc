@@ -391,7 +391,9 @@ TEST_F(ToposServerTest, ResumedSessionSkipsProcessedFramesAndContinuesThePlace) 
   // Resend from a little before the cut, as a robot unsure of the last ack.
   std::vector<topos::v1::Frame> rest(frames.begin() + cut - 5, frames.end());
   SessionResult result;
-  for (int attempt = 0; attempt < 50; ++attempt) {
+  // Up to 5 s: on a loaded 2-core machine the old stream's clean-up (which
+  // stores the session) can take longer than a second.
+  for (int attempt = 0; attempt < 250; ++attempt) {
     result = RunSession(stub_.get(), resume, rest);
     if (result.status.error_code() != grpc::StatusCode::ABORTED) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));  // old stream still closing
