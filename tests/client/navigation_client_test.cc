@@ -1,0 +1,100 @@
+// The camera bridge's client library against a real topos-server process.
+#include "client/navigation_client.h"
+
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+
+#include "gtest/gtest.h"
+#include "tests/scripting/server_process.h"
+#include "tests/support/test_data.h"
+
+namespace topos::client {
+namespace {
+
+// A precomputed-descriptor frame the map accepts.
+v1::Frame DescriptorFrame(uint64_t sequence, uint64_t fingerprint, float level) {
+  v1::Frame frame;
+  frame.set_sequence_number(sequence);
+  v1::Descriptor* d = frame.mutable_precomputed_descriptor();
+  for (int i = 0; i < 600; ++i) d->add_values(level + 0.001f * (i % 7));
+  d->set_config_fingerprint(fingerprint);
+  d->set_value_mean(0.5f);
+  d->set_value_variance(0.05f);
+  d->set_has_hue(true);
+  return frame;
+}
+
+class NavigationClientTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto server = testing::ServerProcess::Start(testing::ServerBinaryPath(), scratch_.path().string());
+    if (absl::IsNotFound(server.status())) GTEST_SKIP() << "topos-server binary not built";
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = std::move(*server);
+  }
+
+  testing::ScratchDir scratch_;
+  std::unique_ptr<testing::ServerProcess> server_;
+};
+
+TEST_F(NavigationClientTest, StreamsFramesAndEveryOneIsAcknowledged) {
+  auto client = NavigationClient::Create(server_->target());
+  ASSERT_TRUE(client.ok()) << client.status();
+  auto map = (*client)->GetOrCreateMap("bridge", v1::MapConfig());
+  ASSERT_TRUE(map.ok()) << map.status();
+  // A second call finds the map instead of failing.
+  auto again = (*client)->GetOrCreateMap("bridge", v1::MapConfig());
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->name(), map->name());
+
+  std::atomic<int> results{0};
+  auto session = (*client)->OpenSession("bridge", "robot-1", [&](const v1::NavigateEvent& e) {
+    if (e.has_frame_result()) ++results;
+  });
+  ASSERT_TRUE(session.ok()) << session.status();
+  EXPECT_FALSE((*session)->resume_token().empty());
+  constexpr int kFrames = 40;
+  for (int i = 1; i <= kFrames; ++i) {
+    ASSERT_TRUE((*session)->Send(DescriptorFrame(i, map->descriptor_fingerprint(), 1.0f)).ok());
+  }
+  ASSERT_TRUE((*session)->Finish().ok());
+  EXPECT_EQ(results.load(), kFrames);
+  EXPECT_EQ((*session)->last_acknowledged(), static_cast<uint64_t>(kFrames));
+  EXPECT_EQ((*session)->reconnects(), 0);
+}
+
+TEST_F(NavigationClientTest, UnknownMapIsRefusedNotRetried) {
+  auto client = NavigationClient::Create(server_->target());
+  ASSERT_TRUE(client.ok());
+  auto session = (*client)->OpenSession("no-such-map", "robot-1", nullptr);
+  EXPECT_TRUE(absl::IsNotFound(session.status())) << session.status();
+}
+
+// Regression: with the server gone for good, Send and Finish used to wait
+// forever for a channel that never became ready. They must give up once the
+// reconnect budget is spent (a hang fails this test by ctest's timeout).
+TEST_F(NavigationClientTest, GivesUpWhenTheServerIsGoneForGood) {
+  ClientOptions options;
+  options.reconnect_budget = std::chrono::milliseconds(1000);
+  auto client = NavigationClient::Create(server_->target(), options);
+  ASSERT_TRUE(client.ok());
+  auto map = (*client)->GetOrCreateMap("bridge", v1::MapConfig());
+  ASSERT_TRUE(map.ok()) << map.status();
+  auto session = (*client)->OpenSession("bridge", "robot-1", nullptr);
+  ASSERT_TRUE(session.ok()) << session.status();
+  ASSERT_TRUE((*session)->Send(DescriptorFrame(1, map->descriptor_fingerprint(), 1.0f)).ok());
+  server_->KillAndWait(SIGKILL);
+
+  absl::Status status;
+  for (uint64_t seq = 2; seq < 100 && status.ok(); ++seq) {
+    status = (*session)->Send(DescriptorFrame(seq, map->descriptor_fingerprint(), 1.0f));
+  }
+  if (status.ok()) status = (*session)->Finish();
+  EXPECT_FALSE(status.ok());
+  EXPECT_TRUE(absl::IsUnavailable(status)) << status;
+}
+
+}  // namespace
+}  // namespace topos::client
