@@ -1,0 +1,90 @@
+// LoadGenerator: drives a running topos-server with N concurrent Navigate
+// streams of encoded frames, and runs the same frames through the
+// in-process pipeline (decode + BubbleDescriptor + PlaceDetector) so the
+// cost of the gRPC path can be stated as a ratio.
+//
+// Each stream is one robot: its own gRPC channel, one writer thread (the
+// sync API's Write blocks on HTTP/2 flow control, which is the server's
+// back-pressure) and one reader thread. Latency is the time from handing a
+// frame to Write() to reading its FrameResult. Every run is bounded in count
+// (frames_per_stream) and in time (duration_s, plus a hard RPC deadline), so
+// it stops by itself.
+//
+// Thread-safety: the free functions are reentrant; they own every thread
+// they start and join it before returning.
+#ifndef TOPOS_BENCH_LIB_LOAD_GENERATOR_H_
+#define TOPOS_BENCH_LIB_LOAD_GENERATOR_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace topos::bench {
+
+struct LoadOptions {
+  // host:port of the server (127.0.0.1 only; see Validate()).
+  std::string target;
+  int streams = 1;
+  // true: every stream navigates one map; false: one map per stream.
+  bool shared_map = false;
+  int frames_per_stream = 200;
+  double duration_s = 30.0;
+  // Map ids are <map_prefix>-<i> (or <map_prefix>-shared); they must not
+  // exist yet on the server.
+  std::string map_prefix = "load";
+
+  // OK, or INVALID_ARGUMENT naming the offending field.
+  absl::Status Validate() const;
+};
+
+struct LoadResult {
+  int64_t frames_sent = 0;
+  int64_t frame_results = 0;
+  int64_t frame_errors = 0;
+  // Streams whose RPC did not end OK (message of the first one kept).
+  int failed_streams = 0;
+  std::string first_failure;
+  double wall_s = 0.0;
+  double frames_per_s = 0.0;  // frame_results / wall_s
+  double latency_p50_ms = 0.0;
+  double latency_p99_ms = 0.0;
+};
+
+// Runs the streams against options.target; `jpegs` are cycled per stream.
+absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
+                                   const std::vector<std::string>& jpegs);
+
+struct PipelineResult {
+  int64_t frames = 0;
+  double wall_s = 0.0;
+  double frames_per_s = 0.0;
+};
+
+// The server's per-frame work without gRPC: `threads` threads, each with its
+// own PlaceDetector (default map settings) sharing one BubbleDescriptor,
+// decoding and describing `jpegs` (cycled) until `total_frames` are done or
+// `duration_s` has passed.
+absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::string>& jpegs,
+                                                    int threads, int64_t total_frames,
+                                                    double duration_s);
+
+// `count` JPEGs of width x height: GardensPoint day_right frames (resized)
+// when `gardens_point_dir`/day_right holds images, else synthetic-site frames.
+// `source` (optional) is set to a description of where they came from.
+absl::StatusOr<std::vector<std::string>> LoadFrames(const std::string& gardens_point_dir,
+                                                    int count, int width, int height,
+                                                    std::string* source);
+
+// CPU seconds (utime + stime) and memory of a process, from /proc.
+struct ProcessUsage {
+  double cpu_s = 0.0;
+  int64_t rss_kb = 0;       // VmRSS now
+  int64_t peak_rss_kb = 0;  // VmHWM (the kernel's high-water mark)
+};
+absl::StatusOr<ProcessUsage> ReadProcessUsage(int pid);
+
+}  // namespace topos::bench
+
+#endif  // TOPOS_BENCH_LIB_LOAD_GENERATOR_H_
