@@ -15,12 +15,16 @@
 #include "absl/strings/str_cat.h"
 #include "core/bubble_cell_means.h"
 #include "core/bubble_invariants.h"
+#include "core/illumination_simd.h"
 #include "core/status_macros.h"
 #include "opencv2/imgproc.hpp"
 
 namespace topos {
 
 namespace {
+
+using illumination_internal::kSimdBytes;
+using illumination_internal::WidenToInt;
 
 // Bump whenever the output of the same options changes (formulas, filters,
 // gating): stored descriptors with another fingerprint are not comparable.
@@ -107,44 +111,126 @@ bool AllInUnitInterval(const cv::Mat& image) {
 // Per-thread scratch, reused from frame to frame: fresh multi-megabyte
 // buffers cost more in page faults than the arithmetic on them.
 struct Scratch {
-  cv::Mat grey, hue_source, bgr, hsv, codes, grey_codes, mask, value;
-  cv::Mat planes[3];
+  cv::Mat grey, hue_source, hsv;
 };
 
-// V of HSV (max of B, G, R) of an 8-bit frame; may alias `frame`.
-cv::Mat ValueChannel(const cv::Mat& frame, Scratch& scratch) {
-  if (frame.channels() == 1) return frame;
-  cv::split(frame, scratch.planes);
-  cv::max(scratch.planes[0], scratch.planes[1], scratch.value);
-  cv::max(scratch.value, scratch.planes[2], scratch.value);
-  return scratch.value;
+// Cell means of per-pixel 8-bit values, straight from the rows: the cells
+// tile the frame, so the rows of one tilt bin are added into per-column sums
+// (element-wise, vectorised) and only then cut into pan segments, once per
+// tilt bin. That replaces a full-frame value image plus its integral image.
+// `row_values(y, buffer)` returns row y's values (0..255), either a pointer
+// into the frame or `buffer` (width bytes) filled by it. Sums are exact
+// integers, so the means equal the integral-image route bit for bit.
+template <typename RowValues>
+Eigen::MatrixXd CellMeansOfRows(const PanTiltTable& table, int width, RowValues row_values,
+                                double divisor) {
+  const int n_pan = table.pan_bins();
+  const int n_tilt = table.tilt_bins();
+  thread_local std::vector<uint8_t> buffer;
+  thread_local std::vector<uint32_t> column_sums;
+  buffer.resize(width);
+  Eigen::MatrixXd means(n_pan, n_tilt);
+  for (int t = 0; t < n_tilt; ++t) {
+    column_sums.assign(width, 0);
+    uint32_t* sums = column_sums.data();
+    for (int y = table.tilt_begin[t]; y < table.tilt_begin[t + 1]; ++y) {
+      const uint8_t* values = row_values(y, buffer.data());
+      int x = 0;
+      for (; x + kSimdBytes <= width; x += kSimdBytes) {
+        cv::v_int32x4 wide[4];
+        WidenToInt(cv::v_load(values + x), wide);
+        for (int k = 0; k < 4; ++k) {
+          uint32_t* at = sums + x + 4 * k;
+          cv::v_store(at, cv::v_load(at) + cv::v_reinterpret_as_u32(wide[k]));
+        }
+      }
+      for (; x < width; ++x) sums[x] += values[x];
+    }
+    const int rows = table.tilt_begin[t + 1] - table.tilt_begin[t];
+    for (int p = 0; p < n_pan; ++p) {
+      const int c0 = table.pan_begin[p];
+      const int c1 = table.pan_begin[p + 1];
+      uint64_t sum = 0;
+      for (int c = c0; c < c1; ++c) sum += sums[c];
+      means(p, t) = static_cast<double>(sum) / (static_cast<double>(rows) * (c1 - c0) * divisor);
+    }
+  }
+  return means;
 }
 
-// GatedHueCode of every pixel of an 8-bit BGR or grey image, into
-// scratch.codes, with whole-image OpenCV operations (vectorised) rather than
-// a per-pixel branch; the reference test checks the two agree.
-void HueCodes(const cv::Mat& bgr_or_grey, const BubbleDescriptorOptions& options,
-              Scratch& scratch) {
+// Cell means (over 255) of V of HSV, i.e. max(B, G, R), of an 8-bit frame,
+// computed row by row without splitting the frame into planes.
+Eigen::MatrixXd ValueCellMeans(const cv::Mat& frame, const PanTiltTable& table) {
+  const int width = frame.cols;
+  if (frame.channels() == 1) {
+    return CellMeansOfRows(
+        table, width, [&](int y, uint8_t*) { return frame.ptr<uint8_t>(y); }, 255.0);
+  }
+  return CellMeansOfRows(
+      table, width,
+      [&](int y, uint8_t* out) -> const uint8_t* {
+        const uint8_t* bgr = frame.ptr<uint8_t>(y);
+        int x = 0;
+        for (; x + kSimdBytes <= width; x += kSimdBytes) {
+          cv::v_uint8x16 b, g, r;
+          cv::v_load_deinterleave(bgr + 3 * x, b, g, r);
+          cv::v_store(out + x, cv::v_max(cv::v_max(b, g), r));
+        }
+        for (; x < width; ++x) {
+          out[x] = std::max(std::max(bgr[3 * x], bgr[3 * x + 1]), bgr[3 * x + 2]);
+        }
+        return out;
+      },
+      255.0);
+}
+
+// Cell means (over 255) of GatedHueCode of every pixel of an 8-bit BGR or
+// grey image. The HSV conversion stays OpenCV's (its integer hue rounding is
+// the definition the reference uses); the gating is done 16 pixels at a time
+// with compares and selects, fused into the per-row summation instead of
+// seven whole-image passes. A grey pixel has H = S = 0 and V = its value, so
+// grey input skips the conversion and gates V through a 256-entry table.
+Eigen::MatrixXd HueCellMeans(const cv::Mat& bgr_or_grey, const BubbleDescriptorOptions& options,
+                             const PanTiltTable& table, Scratch& scratch) {
+  const int width = bgr_or_grey.cols;
   if (bgr_or_grey.channels() == 1) {
-    cv::cvtColor(bgr_or_grey, scratch.bgr, cv::COLOR_GRAY2BGR);
-    cv::cvtColor(scratch.bgr, scratch.hsv, cv::COLOR_BGR2HSV);
-  } else {
-    cv::cvtColor(bgr_or_grey, scratch.hsv, cv::COLOR_BGR2HSV);
+    uint8_t grey_code[256];
+    for (int v = 0; v < 256; ++v)
+      grey_code[v] = GatedHueCode(0, 0, static_cast<uint8_t>(v), options);
+    return CellMeansOfRows(
+        table, width,
+        [&](int y, uint8_t* out) -> const uint8_t* {
+          const uint8_t* value = bgr_or_grey.ptr<uint8_t>(y);
+          for (int x = 0; x < width; ++x) out[x] = grey_code[value[x]];
+          return out;
+        },
+        255.0);
   }
-  cv::split(scratch.hsv, scratch.planes);
-  const cv::Mat& hue = scratch.planes[0];
-  const cv::Mat& saturation = scratch.planes[1];
-  const cv::Mat& value = scratch.planes[2];
-  cv::Mat grey_lut(1, 256, CV_8U);
-  for (int v = 0; v < 256; ++v) {
-    grey_lut.at<uint8_t>(v) = v < 128 ? 1 : (v < options.val_upper ? 254 : 255);
-  }
-  cv::add(hue, cv::Scalar(38), scratch.codes);   // chromatic: H + 38
-  cv::LUT(value, grey_lut, scratch.grey_codes);  // achromatic: 0 / 1 / 254 / 255 by V
-  cv::compare(saturation, cv::Scalar(options.sat_lower), scratch.mask, cv::CMP_LT);
-  scratch.grey_codes.copyTo(scratch.codes, scratch.mask);
-  cv::compare(value, cv::Scalar(options.val_lower), scratch.mask, cv::CMP_LT);
-  scratch.codes.setTo(cv::Scalar(0), scratch.mask);  // too dark
+  cv::cvtColor(bgr_or_grey, scratch.hsv, cv::COLOR_BGR2HSV);
+  const auto splat = [](int value) { return cv::v_setall_u8(static_cast<uint8_t>(value)); };
+  const cv::v_uint8x16 val_lower = splat(options.val_lower), sat_lower = splat(options.sat_lower),
+                       val_upper = splat(options.val_upper), half = splat(128);
+  const cv::v_uint8x16 zero = splat(0), one = splat(1), light = splat(254), white = splat(255),
+                       hue_offset = splat(38);
+  return CellMeansOfRows(
+      table, width,
+      [&](int y, uint8_t* out) -> const uint8_t* {
+        const uint8_t* hsv = scratch.hsv.ptr<uint8_t>(y);
+        int x = 0;
+        for (; x + kSimdBytes <= width; x += kSimdBytes) {
+          cv::v_uint8x16 h, s, v;
+          cv::v_load_deinterleave(hsv + 3 * x, h, s, v);
+          // GatedHueCode, branch by branch from the innermost out.
+          const cv::v_uint8x16 achromatic =
+              cv::v_select(v < half, one, cv::v_select(v < val_upper, light, white));
+          const cv::v_uint8x16 code = cv::v_select(s < sat_lower, achromatic, h + hue_offset);
+          cv::v_store(out + x, cv::v_select(v < val_lower, zero, code));
+        }
+        for (; x < width; ++x)
+          out[x] = GatedHueCode(hsv[3 * x], hsv[3 * x + 1], hsv[3 * x + 2], options);
+        return out;
+      },
+      255.0);
 }
 
 }  // namespace
@@ -288,13 +374,11 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
     }
     features.has_hue = !hue_source.empty();
     if (features.has_hue) {
-      HueCodes(hue_source, options_, scratch);
-      ComputeBubbleInvariants(table->basis, ChannelCellMeans(scratch.codes, *table, 255.0),
+      ComputeBubbleInvariants(table->basis, HueCellMeans(hue_source, options_, *table, scratch),
                               features.descriptor.data() + kHueBlockBegin);
     }
 
-    const Eigen::MatrixXd value_means =
-        ChannelCellMeans(ValueChannel(working_frame, scratch), *table, 255.0);
+    const Eigen::MatrixXd value_means = ValueCellMeans(working_frame, *table);
     const double mean = value_means.mean();
     features.value_mean = static_cast<float>(mean);
     features.value_variance = static_cast<float>((value_means.array() - mean).square().mean());
