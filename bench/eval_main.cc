@@ -6,7 +6,11 @@
 //              (--gt CSV | --gt-by-index) [--tolerance K] [--method NAME]
 //              [--no-subplaces] [--tau-r X] [--config thesis|default|FILE]
 //              [--baselines thumbnail,orb|none] [--retrieval-only] [--json]
+//              [--descriptor-normalisation none|zscore]
 //
+// --descriptor-normalisation zscore adds retrieval rows with descriptors
+// standardised per dimension on the first learn traversal (bubble_z_*; see
+// EvaluationConfig::zscore_rows); the place pipeline is unchanged.
 // --retrieval-only skips the place pipeline (frame-level retrieval only).
 //
 // --config FILE reads a text-format topos.v1.MapConfig (unset fields take
@@ -34,7 +38,8 @@ constexpr char kUsage[] =
     "usage: topos-eval --learn DIR [--learn DIR...] --revisit DIR [--revisit DIR...]\n"
     "                  (--gt CSV | --gt-by-index) [--tolerance K] [--method NAME]\n"
     "                  [--no-subplaces] [--tau-r X] [--config thesis|default|FILE]\n"
-    "                  [--baselines thumbnail,orb|none] [--retrieval-only] [--json]\n";
+    "                  [--baselines thumbnail,orb|none] [--retrieval-only] [--json]\n"
+    "                  [--descriptor-normalisation none|zscore]\n";
 
 struct Args {
   std::vector<std::string> learn, revisit;
@@ -49,6 +54,7 @@ struct Args {
   std::string baselines = "thumbnail,orb";
   bool json = false;
   bool retrieval_only = false;
+  bool zscore = false;
 };
 
 absl::Status Parse(int argc, char** argv, Args* a) {
@@ -92,6 +98,11 @@ absl::Status Parse(int argc, char** argv, Args* a) {
       a->have_tau_r = true;
     } else if (flag == "--config") {
       a->config = value;
+    } else if (flag == "--descriptor-normalisation") {
+      if (value != "none" && value != "zscore") {
+        return absl::InvalidArgumentError("--descriptor-normalisation must be none or zscore");
+      }
+      a->zscore = value == "zscore";
     } else if (flag == "--baselines") {
       a->baselines = value;
     } else {
@@ -143,6 +154,7 @@ absl::StatusOr<topos::bench::EvaluationConfig> MakeConfig(const Args& a) {
   config.subplaces = !a.no_subplaces;
   config.places = !a.retrieval_only;
   config.tolerance = a.tolerance;
+  config.zscore_rows = a.zscore;
   config.baselines.clear();
   if (a.baselines != "none") {
     for (absl::string_view b : absl::StrSplit(a.baselines, ',', absl::SkipEmpty())) {

@@ -16,6 +16,7 @@
 #include "bench/lib/baselines.h"
 #include "core/candidate_index.h"
 #include "core/chi_square.h"
+#include "core/descriptor_normalizer.h"
 #include "core/status_macros.h"
 #include "opencv2/imgcodecs.hpp"
 
@@ -100,6 +101,59 @@ cv::Mat ChiSquareDistances(const std::vector<FrameFeatures>& queries,
     }
   }
   return d;
+}
+
+enum class VectorDistance { kEuclidean, kCosine };
+
+// Distances between descriptors standardised by a normaliser fitted on the
+// references.
+absl::StatusOr<cv::Mat> StandardizedDistances(const std::vector<FrameFeatures>& queries,
+                                              const std::vector<FrameFeatures>& references,
+                                              const DescriptorNormalizerOptions& options,
+                                              VectorDistance metric, bool per_traversal) {
+  std::vector<std::vector<float>> raw;
+  raw.reserve(references.size());
+  for (const auto& f : references) raw.push_back(f.descriptor);
+  TOPOS_ASSIGN_OR_RETURN(DescriptorNormalizer normalizer, DescriptorNormalizer::Fit(raw, options));
+  DescriptorNormalizer query_normalizer = normalizer;
+  if (per_traversal) {
+    // Same kept dimensions, statistics of the query traversal itself.
+    std::vector<std::vector<float>> raw_queries;
+    for (const auto& f : queries) raw_queries.push_back(f.descriptor);
+    TOPOS_ASSIGN_OR_RETURN(query_normalizer, normalizer.Refit(raw_queries));
+  }
+  std::vector<std::vector<float>> zq, zr;
+  for (const auto& f : queries) {
+    TOPOS_ASSIGN_OR_RETURN(std::vector<float> z, query_normalizer.Apply(f.descriptor));
+    zq.push_back(std::move(z));
+  }
+  for (const auto& f : references) {
+    TOPOS_ASSIGN_OR_RETURN(std::vector<float> z, normalizer.Apply(f.descriptor));
+    zr.push_back(std::move(z));
+  }
+  cv::Mat d(static_cast<int>(zq.size()), static_cast<int>(zr.size()), CV_32F);
+  for (size_t q = 0; q < zq.size(); ++q) {
+    for (size_t r = 0; r < zr.size(); ++r) {
+      d.at<float>(static_cast<int>(q), static_cast<int>(r)) =
+          static_cast<float>(metric == VectorDistance::kCosine ? CosineDistance(zq[q], zr[r])
+                                                               : EuclideanDistance(zq[q], zr[r]));
+    }
+  }
+  return d;
+}
+
+// a / median(a) + b / median(b): puts two distance matrices of different
+// scales on an equal footing before summing them.
+cv::Mat SumOfMedianScaled(const cv::Mat& a, const cv::Mat& b) {
+  auto scaled = [](const cv::Mat& m) {
+    cv::Mat f;
+    m.convertTo(f, CV_32F);
+    std::vector<float> values(f.begin<float>(), f.end<float>());
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    const float median = values[values.size() / 2];
+    return median > 0 ? cv::Mat(f / median) : f;
+  };
+  return scaled(a) + scaled(b);
 }
 
 // What is computed once per frame.
@@ -430,8 +484,42 @@ absl::StatusOr<EvaluationReport> RunEvaluation(const std::vector<Traversal>& lea
     std::vector<std::pair<std::string, cv::Mat>> matrices;
     matrices.emplace_back("bubble_chi2", ChiSquareDistances(qry.bubble, ref.bubble));
     matrices.emplace_back("bubble_pearson", PearsonDistances(qry.bubble, ref.bubble));
+    cv::Mat z_nohue, zt_nohue;  // for the thumbnail combinations
+    if (config.zscore_rows) {
+      struct Variant {
+        const char* name;
+        bool use_hue;
+        int min_order;
+        VectorDistance metric;
+        bool per_traversal;
+        cv::Mat* keep;
+      };
+      const Variant variants[] = {
+          {"bubble_z_l2", true, 0, VectorDistance::kEuclidean, false, nullptr},
+          {"bubble_z_cos", true, 0, VectorDistance::kCosine, false, nullptr},
+          {"bubble_z_cos_nohue", false, 0, VectorDistance::kCosine, false, &z_nohue},
+          {"bubble_z_cos_nohue_nodc", false, 1, VectorDistance::kCosine, false, nullptr},
+          {"bubble_zt_cos", true, 0, VectorDistance::kCosine, true, nullptr},
+          {"bubble_zt_cos_nohue", false, 0, VectorDistance::kCosine, true, &zt_nohue},
+          {"bubble_zt_cos_nohue_nodc", false, 1, VectorDistance::kCosine, true, nullptr},
+      };
+      for (const Variant& variant : variants) {
+        DescriptorNormalizerOptions options;
+        options.use_hue = variant.use_hue;
+        options.min_harmonic_order = variant.min_order;
+        TOPOS_ASSIGN_OR_RETURN(
+            cv::Mat d, StandardizedDistances(qry.bubble, ref.bubble, options, variant.metric,
+                                             variant.per_traversal));
+        if (variant.keep != nullptr) *variant.keep = d;
+        matrices.emplace_back(variant.name, std::move(d));
+      }
+    }
     if (Wants(config, "thumbnail")) {
       TOPOS_ASSIGN_OR_RETURN(cv::Mat d, ThumbnailDistanceMatrix(qry.thumbnails, ref.thumbnails));
+      if (config.zscore_rows) {
+        matrices.emplace_back("bubble_z_nohue+thumbnail", SumOfMedianScaled(z_nohue, d));
+        matrices.emplace_back("bubble_zt_nohue+thumbnail", SumOfMedianScaled(zt_nohue, d));
+      }
       matrices.emplace_back("thumbnail", std::move(d));
     }
     if (Wants(config, "orb")) {

@@ -106,6 +106,14 @@ struct EvaluationConfig {
   int tolerance = 2;
   // Frame-level baselines to run: any of "thumbnail", "orb".
   std::vector<std::string> baselines = {"thumbnail", "orb"};
+  // Opt-in retrieval rows with descriptors standardised per dimension
+  // (core/descriptor_normalizer.h), fitted on the first learn traversal's
+  // own frames: "bubble_z_l2", "bubble_z_cos" (all 600 dimensions),
+  // "bubble_z_cos_nohue" (intensity block only), "bubble_z_cos_nohue_nodc"
+  // (also without the DC harmonic), and, when the thumbnail baseline runs,
+  // "bubble_z_nohue+thumbnail" (each distance matrix divided by its median,
+  // then summed). The place pipeline is unaffected.
+  bool zscore_rows = false;
 };
 
 // The thesis's settings for the adaptive-gamma runs (original-system.md
@@ -137,7 +145,7 @@ struct PlaceMetrics {
 };
 
 struct RetrievalRow {
-  std::string method;     // "bubble_chi2", "bubble_pearson", "thumbnail", "orb"
+  std::string method;     // "bubble_chi2", "bubble_pearson", "thumbnail", "orb", bubble_z_*
   std::string query;      // revisit traversal name
   std::string reference;  // first learn traversal name
   RetrievalMetrics metrics;
