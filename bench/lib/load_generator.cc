@@ -1,5 +1,7 @@
 #include "bench/lib/load_generator.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -10,8 +12,6 @@
 #include <mutex>
 #include <sstream>
 #include <thread>
-
-#include <unistd.h>
 
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
@@ -38,7 +38,8 @@ int64_t NowNs() {
 
 double Percentile(std::vector<double>* values, double q) {
   if (values->empty()) return 0.0;
-  const size_t k = std::min(values->size() - 1, static_cast<size_t>(q * (values->size() - 1) + 0.5));
+  const size_t k =
+      std::min(values->size() - 1, static_cast<size_t>(q * (values->size() - 1) + 0.5));
   std::nth_element(values->begin(), values->begin() + k, values->end());
   return (*values)[k];
 }
@@ -69,22 +70,21 @@ absl::StatusOr<topos::v1::Map> CreateMap(topos::v1::Topos::Stub* stub, const std
 void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs,
                const std::string& map_name, int index, int width, int height,
                Clock::time_point stop_sending, StreamOutcome* out) {
-  auto channel = grpc::CreateCustomChannel(options.target, grpc::InsecureChannelCredentials(),
-                                           [&] {
-                                             grpc::ChannelArguments args;
-                                             // One connection per robot, as
-                                             // separate robots would have.
-                                             args.SetInt("grpc.use_local_subchannel_pool", 1);
-                                             args.SetMaxSendMessageSize(64 << 20);
-                                             args.SetMaxReceiveMessageSize(64 << 20);
-                                             return args;
-                                           }());
+  auto channel = grpc::CreateCustomChannel(options.target, grpc::InsecureChannelCredentials(), [&] {
+    grpc::ChannelArguments args;
+    // One connection per robot, as
+    // separate robots would have.
+    args.SetInt("grpc.use_local_subchannel_pool", 1);
+    args.SetMaxSendMessageSize(64 << 20);
+    args.SetMaxReceiveMessageSize(64 << 20);
+    return args;
+  }());
   auto stub = topos::v1::Topos::NewStub(channel);
   grpc::ClientContext context;
   // The hard bound: whatever the server does, the stream ends.
-  context.set_deadline(std::chrono::system_clock::now() +
-                       std::chrono::milliseconds(static_cast<int64_t>(
-                           (options.duration_s + 60.0) * 1000.0)));
+  context.set_deadline(
+      std::chrono::system_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>((options.duration_s + 60.0) * 1000.0)));
   auto stream = stub->Navigate(&context);
 
   // send_ns[seq] is written before Write(seq) and read once its result
@@ -225,6 +225,9 @@ absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::strin
       BubbleDescriptor::Create(settings->descriptor);
   if (!extractor.ok()) return extractor.status();
   const server::ImageDecoder decoder(64LL << 20);
+  std::vector<uchar> first(jpegs[0].begin(), jpegs[0].end());
+  const cv::Mat probe = cv::imdecode(first, cv::IMREAD_UNCHANGED);
+  if (probe.empty()) return absl::InvalidArgumentError("jpegs[0] does not decode");
 
   std::atomic<int64_t> next{0};
   std::atomic<int64_t> done{0};
@@ -241,6 +244,8 @@ absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::strin
       return;
     }
     topos::v1::EncodedImage image;
+    image.set_width(probe.cols);
+    image.set_height(probe.rows);
     FrameFeatures features;
     for (int64_t i = next++; i < total_frames && Clock::now() < deadline; i = next++) {
       image.set_data(jpegs[i % jpegs.size()]);
@@ -267,9 +272,8 @@ absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::strin
   return result;
 }
 
-absl::StatusOr<std::vector<std::string>> LoadFrames(const std::string& gardens_point_dir,
-                                                    int count, int width, int height,
-                                                    std::string* source) {
+absl::StatusOr<std::vector<std::string>> LoadFrames(const std::string& gardens_point_dir, int count,
+                                                    int width, int height, std::string* source) {
   if (count < 1 || width < 16 || height < 16) {
     return absl::InvalidArgumentError("count >= 1 and a size of at least 16 x 16 are required");
   }

@@ -73,9 +73,8 @@ absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::strin
 // `count` JPEGs of width x height: GardensPoint day_right frames (resized)
 // when `gardens_point_dir`/day_right holds images, else synthetic-site frames.
 // `source` (optional) is set to a description of where they came from.
-absl::StatusOr<std::vector<std::string>> LoadFrames(const std::string& gardens_point_dir,
-                                                    int count, int width, int height,
-                                                    std::string* source);
+absl::StatusOr<std::vector<std::string>> LoadFrames(const std::string& gardens_point_dir, int count,
+                                                    int width, int height, std::string* source);
 
 // CPU seconds (utime + stime) and memory of a process, from /proc.
 struct ProcessUsage {
