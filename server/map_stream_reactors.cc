@@ -120,19 +120,24 @@ bool WatchMapReactor::ShouldFinishLocked() {
 void WatchMapReactor::OnWriteDone(bool ok) {
   bool start_write = false;
   bool end = false;
+  bool finish = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     write_in_flight_ = false;
-    if (!ok) {
-      end = !ended_;
+    if (!ok && !ended_) {
+      end = true;
       ended_ = true;
       end_status_ = grpc::Status(grpc::StatusCode::CANCELLED, "the client went away");
-    } else {
+    } else if (ok) {
       StartNextWriteLocked(&start_write);
     }
+    // Already ended (OnCancel ran while this write was in flight): OnCancel
+    // could not finish then, so this is the last chance to.
+    if (ended_ && !end) finish = ShouldFinishLocked();
   }
   if (start_write) StartWrite(&write_buffer_);
   if (end) OnCancel();
+  if (finish) Finish(end_status_);
 }
 
 void WatchMapReactor::OnCancel() {
@@ -358,17 +363,13 @@ void ImportMapReactor::OnReadDone(bool ok) {
       StartRead(&read_buffer_);
       return;
     }
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (finish_called_) return;
-    finish_called_ = true;
+    if (!ClaimFinish()) return;
     Finish(ToGrpcStatus(accepted));
     return;
   }
   // The client half-closed (or the call was cancelled).
   if (expect_ != Expect::kEnd) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (finish_called_) return;
-    finish_called_ = true;
+    if (!ClaimFinish()) return;
     Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                         "chunk.trailer: the stream ended before the archive trailer"));
     return;
@@ -377,11 +378,18 @@ void ImportMapReactor::OnReadDone(bool ok) {
     // A client that gave up must not find the map created behind its back.
     absl::Status status =
         context_->IsCancelled() ? absl::CancelledError("the import was cancelled") : Commit();
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (finish_called_) return;
-    finish_called_ = true;
+    // Finish outside mutex_: it may run OnDone (delete this) on another
+    // thread before a lock held here would be released.
+    if (!ClaimFinish()) return;
     Finish(ToGrpcStatus(status));
   });
+}
+
+bool ImportMapReactor::ClaimFinish() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (finish_called_) return false;
+  finish_called_ = true;
+  return true;
 }
 
 void ImportMapReactor::OnCancel() {

@@ -98,6 +98,9 @@ class ImportMapReactor final : public grpc::ServerReadReactor<topos::v1::ImportM
   void OnDone() override;
 
  private:
+  // Sets finish_called_ once; true for the caller that must call Finish
+  // (outside mutex_).
+  bool ClaimFinish();
   // Applies one message; an error ends the call.
   absl::Status Accept(const topos::v1::ImportMapRequest& request);
   absl::Status Commit();

@@ -5,6 +5,7 @@
 #include <random>
 #include <utility>
 
+#include "absl/cleanup/cleanup.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/status_macros.h"
@@ -86,6 +87,12 @@ absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationSession::Open(
       return InvalidField("open.resume_token", "is not a token this server issued");
     }
     const std::string session_id = token.substr(0, dot);
+    // Attach before loading: the session's previous stream stores its final
+    // state before it detaches, so once attached, the stored state is the
+    // last one. Loading first could pick up an older state while that
+    // stream is still committing, and re-process frames it had stored.
+    TOPOS_RETURN_IF_ERROR(runtime->AttachSession(session_id));
+    absl::Cleanup detach_on_error = [&runtime, &session_id] { runtime->DetachSession(session_id); };
     TOPOS_ASSIGN_OR_RETURN(std::optional<topos::v1::SessionRecord> stored,
                            runtime->LoadSession(session_id));
     if (!stored.has_value()) {
@@ -109,8 +116,9 @@ absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationSession::Open(
     }
     detector.emplace(*std::move(restored));
     record = *std::move(stored);
+    std::move(detach_on_error).Cancel();
   }
-  TOPOS_RETURN_IF_ERROR(runtime->AttachSession(record.session_id()));
+  if (!resumed) TOPOS_RETURN_IF_ERROR(runtime->AttachSession(record.session_id()));
   return std::unique_ptr<NavigationSession>(new NavigationSession(
       std::move(runtime), std::move(record), *std::move(detector), resumed, options, metrics));
 }
