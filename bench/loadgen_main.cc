@@ -29,6 +29,7 @@
 #include "absl/strings/str_split.h"
 #include "bench/lib/load_generator.h"
 #include "bench/lib/spawned_server.h"
+#include "core/allocator_tuning.h"
 
 namespace {
 
@@ -222,6 +223,9 @@ int Run(const Flags& flags) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // As topos-server does, so the in-process pipeline pays the same
+  // allocation costs as the server's workers.
+  topos::TuneAllocatorForFrames();
   Flags flags;
   if (absl::Status s = ParseFlags(argc, argv, &flags); !s.ok()) {
     if (absl::IsCancelled(s)) {
