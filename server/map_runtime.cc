@@ -160,6 +160,7 @@ absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
     const DetectedPlace& place, const std::string& robot_id,
     const topos::v1::SessionRecord& session, int64_t new_frames) {
   std::unique_lock<std::shared_mutex> lock(mutex_);
+  TOPOS_RETURN_IF_ERROR(broken_);
   const int size_before = memory_->size();
   const auto start = std::chrono::steady_clock::now();
   TOPOS_ASSIGN_OR_RETURN(Decision decision, memory_->Observe(place, robot_id));
@@ -213,7 +214,12 @@ absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
   if (!written.ok()) {
     // The memory already holds the decision; put it back to what is stored.
     absl::Status reloaded = ReloadLocked();
-    if (!reloaded.ok()) return reloaded;
+    if (!reloaded.ok()) {
+      broken_ = absl::UnavailableError(absl::StrCat(
+          "map ", map_id_, " refuses writes until the server restarts: a failed write could not ",
+          "be undone (", reloaded.message(), ")"));
+      return broken_;
+    }
     return written;
   }
   ++next_event_id_;
@@ -231,6 +237,7 @@ absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
 absl::Status MapRuntime::CommitSession(const topos::v1::SessionRecord& session, int64_t new_frames,
                                        bool sync) {
   std::unique_lock<std::shared_mutex> lock(mutex_);
+  TOPOS_RETURN_IF_ERROR(broken_);
   MapWriteBatch batch;
   batch.sync = sync;
   batch.writes.push_back({RECORD_KIND_SESSION, session.session_id(), session.SerializeAsString()});

@@ -141,6 +141,10 @@ class MapRuntime {
   std::unique_ptr<BubbleDescriptor> extractor_;  // fixed after Load
   std::optional<PlaceMemory> memory_;            // guarded by mutex_
   uint64_t next_event_id_ = 1;                   // guarded by mutex_
+  // Not OK once a failed write could not be undone in memory (the reload
+  // from disk failed too): the memory may then hold a decision the disk does
+  // not, so nothing more may be written. Guarded by mutex_.
+  absl::Status broken_;
   // Per place id: recognitions and learn time, from the event log.
   std::map<uint64_t, int64_t> recognition_counts_;               // guarded by mutex_
   std::map<uint64_t, google::protobuf::Timestamp> learn_times_;  // guarded by mutex_
