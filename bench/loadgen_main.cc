@@ -146,9 +146,10 @@ int Run(const Flags& flags) {
     pid = spawned->pid();
   }
 
-  std::printf("frames: %s; server %s (pid %s), %d worker threads, %s maps\n\n", source.c_str(),
+  std::printf("frames: %s; server %s (pid %s), %d worker threads, %s\n\n", source.c_str(),
               target.c_str(), pid > 0 ? std::to_string(pid).c_str() : "unknown",
-              flags.worker_threads, flags.shared_map ? "one shared" : "per-stream");
+              flags.worker_threads,
+              flags.shared_map ? "one map shared by all streams" : "one map per stream");
   std::printf(
       "| streams | frames | gRPC frames/s | p50 ms | p99 ms | server CPU s | server CPU %% | "
       "server peak RSS MiB | in-process frames/s | gRPC / in-process |\n"
@@ -182,8 +183,7 @@ int Run(const Flags& flags) {
                 : absl::StatusOr<topos::bench::ProcessUsage>(absl::NotFoundError("no pid"));
 
     absl::StatusOr<topos::bench::PipelineResult> pipeline = topos::bench::RunInProcessPipeline(
-        *jpegs, flags.worker_threads, load->frame_results > 0 ? load->frame_results : 1,
-        flags.duration_s);
+        *jpegs, flags.worker_threads, streams, flags.frames_per_stream, flags.duration_s);
     if (!pipeline.ok()) {
       std::fprintf(stderr, "topos-loadgen: in-process pipeline: %s\n",
                    std::string(pipeline.status().message()).c_str());

@@ -211,13 +211,15 @@ absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
 }
 
 absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::string>& jpegs,
-                                                    int threads, int64_t total_frames,
+                                                    int threads, int streams, int frames_per_stream,
                                                     double duration_s) {
   if (jpegs.empty()) return absl::InvalidArgumentError("jpegs is empty");
   if (threads < 1 || threads > 256) {
     return absl::InvalidArgumentError(absl::StrCat("threads is ", threads, "; 1..256 allowed"));
   }
-  if (total_frames < 1) return absl::InvalidArgumentError("total_frames must be >= 1");
+  if (streams < 1 || frames_per_stream < 1) {
+    return absl::InvalidArgumentError("streams and frames_per_stream must be >= 1");
+  }
   // The defaults a server map gets from an empty MapConfig.
   absl::StatusOr<server::MapSettings> settings = server::ResolveMapConfig(topos::v1::MapConfig());
   if (!settings.ok()) return settings.status();
@@ -229,36 +231,39 @@ absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::strin
   const cv::Mat probe = cv::imdecode(first, cv::IMREAD_UNCHANGED);
   if (probe.empty()) return absl::InvalidArgumentError("jpegs[0] does not decode");
 
-  std::atomic<int64_t> next{0};
+  std::atomic<int> next_stream{0};
   std::atomic<int64_t> done{0};
   std::mutex error_mutex;
   absl::Status first_error;
   const Clock::time_point start = Clock::now();
   const Clock::time_point deadline =
       start + std::chrono::milliseconds(static_cast<int64_t>(duration_s * 1000.0));
+  // A thread takes whole streams, as a server session does: the stream's
+  // frames in order through one detector, then Finish() (places stay as long
+  // as a real stream's, so closing them costs what it costs the server).
   auto work = [&] {
-    absl::StatusOr<PlaceDetector> detector = PlaceDetector::Create(settings->detector);
-    if (!detector.ok()) {
-      std::lock_guard<std::mutex> lock(error_mutex);
-      first_error = detector.status();
-      return;
-    }
     topos::v1::EncodedImage image;
     image.set_width(probe.cols);
     image.set_height(probe.rows);
     FrameFeatures features;
-    for (int64_t i = next++; i < total_frames && Clock::now() < deadline; i = next++) {
-      image.set_data(jpegs[i % jpegs.size()]);
-      absl::StatusOr<cv::Mat> pixels = decoder.DecodeEncoded(image, "frame");
-      absl::Status s = pixels.status();
-      if (s.ok()) s = (*extractor)->Compute(*pixels, &features);
-      if (s.ok()) s = detector->Push(static_cast<uint64_t>(i + 1), features).status();
-      if (!s.ok()) {
+    for (int s = next_stream++; s < streams && Clock::now() < deadline; s = next_stream++) {
+      absl::StatusOr<PlaceDetector> detector = PlaceDetector::Create(settings->detector);
+      absl::Status status = detector.status();
+      for (int i = 1; status.ok() && i <= frames_per_stream && Clock::now() < deadline; ++i) {
+        // The frames RunLoad's stream `s` sends.
+        image.set_data(jpegs[(i - 1 + s * 7) % jpegs.size()]);
+        absl::StatusOr<cv::Mat> pixels = decoder.DecodeEncoded(image, "frame");
+        status = pixels.status();
+        if (status.ok()) status = (*extractor)->Compute(*pixels, &features);
+        if (status.ok()) status = detector->Push(static_cast<uint64_t>(i), features).status();
+        if (status.ok()) ++done;
+      }
+      if (status.ok()) detector->Finish();
+      if (!status.ok()) {
         std::lock_guard<std::mutex> lock(error_mutex);
-        if (first_error.ok()) first_error = s;
+        if (first_error.ok()) first_error = status;
         return;
       }
-      ++done;
     }
   };
   std::vector<std::thread> pool;

@@ -62,12 +62,13 @@ struct PipelineResult {
   double frames_per_s = 0.0;
 };
 
-// The server's per-frame work without gRPC: `threads` threads, each with its
-// own PlaceDetector (default map settings) sharing one BubbleDescriptor,
-// decoding and describing `jpegs` (cycled) until `total_frames` are done or
+// The server's per-frame work without gRPC, on the frames RunLoad sends:
+// `streams` streams of `frames_per_stream` frames, each decoded, described
+// (one shared BubbleDescriptor, default map settings) and pushed in order
+// through its own PlaceDetector, on `threads` threads, until done or
 // `duration_s` has passed.
 absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::string>& jpegs,
-                                                    int threads, int64_t total_frames,
+                                                    int threads, int streams, int frames_per_stream,
                                                     double duration_s);
 
 // `count` JPEGs of width x height: GardensPoint day_right frames (resized)

@@ -102,12 +102,12 @@ TEST(LoadOptionsTest, RejectsNonLoopbackAndUnboundedRuns) {
 TEST(InProcessPipelineTest, CountsFramesAndRejectsGarbage) {
   const std::vector<std::string> jpegs = SmallFrames();
   ASSERT_FALSE(jpegs.empty());
-  absl::StatusOr<PipelineResult> result = RunInProcessPipeline(jpegs, 2, 12, 60);
+  absl::StatusOr<PipelineResult> result = RunInProcessPipeline(jpegs, 2, 3, 4, 60);
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_EQ(result->frames, 12);
   EXPECT_GT(result->frames_per_s, 0.0);
-  EXPECT_FALSE(RunInProcessPipeline({"not a jpeg"}, 1, 1, 10).ok());
-  EXPECT_FALSE(RunInProcessPipeline(jpegs, 0, 1, 10).ok());
+  EXPECT_FALSE(RunInProcessPipeline({"not a jpeg"}, 1, 1, 1, 10).ok());
+  EXPECT_FALSE(RunInProcessPipeline(jpegs, 0, 1, 1, 10).ok());
 }
 
 TEST(ProcessUsageTest, ReadsThisProcessAndRejectsBadPid) {
