@@ -19,6 +19,33 @@ void CheckSameLength(size_t x, size_t y) {
   }
 }
 
+// Each block of `d` minus its mean, divided by its standard deviation (a
+// constant block becomes all zeros).
+std::vector<float> StandardizeBlocks(std::span<const float> d) {
+  std::vector<float> out(d.begin(), d.end());
+  for (int begin = 0; begin + kBubbleBlockLength <= static_cast<int>(out.size());
+       begin += kBubbleBlockLength) {
+    double sum = 0, squares = 0;
+    for (int i = 0; i < kBubbleBlockLength; ++i) sum += out[begin + i];
+    const double mean = sum / kBubbleBlockLength;
+    for (int i = 0; i < kBubbleBlockLength; ++i) {
+      squares += (out[begin + i] - mean) * (out[begin + i] - mean);
+    }
+    const double sd = std::sqrt(squares / kBubbleBlockLength);
+    for (int i = 0; i < kBubbleBlockLength; ++i) {
+      out[begin + i] = sd > 0 ? static_cast<float>((out[begin + i] - mean) / sd) : 0.0f;
+    }
+  }
+  return out;
+}
+
+std::vector<std::vector<float>> StandardizeBlocksOfAll(const std::vector<std::vector<float>>& v) {
+  std::vector<std::vector<float>> out;
+  out.reserve(v.size());
+  for (const auto& d : v) out.push_back(StandardizeBlocks(d));
+  return out;
+}
+
 }  // namespace
 
 absl::Status DescriptorNormalizer::Validate(const std::vector<std::vector<float>>& descriptors) {
@@ -64,13 +91,18 @@ absl::StatusOr<DescriptorNormalizer> DescriptorNormalizer::Fit(
   TOPOS_RETURN_IF_ERROR(Validate(references));
   DescriptorNormalizer n;
   n.min_sd_ = options.min_standard_deviation;
+  n.standardize_blocks_ = options.standardize_blocks_per_frame;
+  const std::vector<std::vector<float>> blocked = n.standardize_blocks_
+                                                      ? StandardizeBlocksOfAll(references)
+                                                      : std::vector<std::vector<float>>{};
+  const std::vector<std::vector<float>>& stats_of = n.standardize_blocks_ ? blocked : references;
   for (int d = 0; d < kBubbleDescriptorLength; ++d) {
     if (!options.use_hue && d >= kHueBlockBegin) continue;
     const int in_block = d % kBubbleBlockLength;
     const int order = in_block / kBubbleHarmonics + in_block % kBubbleHarmonics;
     if (order < options.min_harmonic_order) continue;
     double mean = 0, inverse_sd = 0;
-    Statistics(references, d, n.min_sd_, &mean, &inverse_sd);
+    Statistics(stats_of, d, n.min_sd_, &mean, &inverse_sd);
     if (inverse_sd == 0) continue;  // constant over the references: no information
     n.kept_.push_back(d);
     n.mean_.push_back(mean);
@@ -86,8 +118,11 @@ absl::StatusOr<DescriptorNormalizer> DescriptorNormalizer::Refit(
     const std::vector<std::vector<float>>& descriptors) const {
   TOPOS_RETURN_IF_ERROR(Validate(descriptors));
   DescriptorNormalizer n = *this;
+  const std::vector<std::vector<float>> blocked =
+      standardize_blocks_ ? StandardizeBlocksOfAll(descriptors) : std::vector<std::vector<float>>{};
+  const std::vector<std::vector<float>>& stats_of = standardize_blocks_ ? blocked : descriptors;
   for (size_t i = 0; i < kept_.size(); ++i) {
-    Statistics(descriptors, kept_[i], min_sd_, &n.mean_[i], &n.inverse_sd_[i]);
+    Statistics(stats_of, kept_[i], min_sd_, &n.mean_[i], &n.inverse_sd_[i]);
   }
   return n;
 }
@@ -97,6 +132,11 @@ absl::StatusOr<std::vector<float>> DescriptorNormalizer::Apply(
   if (descriptor.size() != static_cast<size_t>(kBubbleDescriptorLength)) {
     return absl::InvalidArgumentError(absl::StrCat("descriptor: length ", descriptor.size(),
                                                    ", expected ", kBubbleDescriptorLength));
+  }
+  std::vector<float> blocked;
+  if (standardize_blocks_) {
+    blocked = StandardizeBlocks(descriptor);
+    descriptor = blocked;
   }
   std::vector<float> out(kept_.size());
   for (size_t i = 0; i < kept_.size(); ++i) {

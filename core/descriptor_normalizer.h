@@ -31,6 +31,10 @@ struct DescriptorNormalizerOptions {
   // Drop harmonics with h_pan + h_tilt < min_harmonic_order in every block:
   // 0 keeps all, 1 drops DC, 2 also drops the first harmonics.
   int min_harmonic_order = 0;
+  // Before anything else, standardise each 100-value block of every
+  // descriptor by that block's own mean and spread (per frame): removes a
+  // frame-wide gain/offset of a filter's energies, e.g. night vs day contrast.
+  bool standardize_blocks_per_frame = false;
   // A dimension whose reference standard deviation is below this is dropped
   // (it carries no information about the references and would divide by ~0).
   double min_standard_deviation = 1e-9;
@@ -69,6 +73,7 @@ class DescriptorNormalizer {
   std::vector<int> kept_;  // source dimension of each output value
   std::vector<double> mean_, inverse_sd_;
   double min_sd_ = 0;
+  bool standardize_blocks_ = false;
 };
 
 // Euclidean distance between equal-length vectors (CHECK on mismatch).

@@ -493,6 +493,7 @@ absl::StatusOr<EvaluationReport> RunEvaluation(const std::vector<Traversal>& lea
         VectorDistance metric;
         bool per_traversal;
         cv::Mat* keep;
+        bool blocks = false;
       };
       const Variant variants[] = {
           {"bubble_z_l2", true, 0, VectorDistance::kEuclidean, false, nullptr},
@@ -502,11 +503,13 @@ absl::StatusOr<EvaluationReport> RunEvaluation(const std::vector<Traversal>& lea
           {"bubble_zt_cos", true, 0, VectorDistance::kCosine, true, nullptr},
           {"bubble_zt_cos_nohue", false, 0, VectorDistance::kCosine, true, &zt_nohue},
           {"bubble_zt_cos_nohue_nodc", false, 1, VectorDistance::kCosine, true, nullptr},
+          {"bubble_zb_cos_nohue", false, 0, VectorDistance::kCosine, false, nullptr, true},
       };
       for (const Variant& variant : variants) {
         DescriptorNormalizerOptions options;
         options.use_hue = variant.use_hue;
         options.min_harmonic_order = variant.min_order;
+        options.standardize_blocks_per_frame = variant.blocks;
         TOPOS_ASSIGN_OR_RETURN(
             cv::Mat d, StandardizedDistances(qry.bubble, ref.bubble, options, variant.metric,
                                              variant.per_traversal));

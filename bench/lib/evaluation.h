@@ -110,7 +110,9 @@ struct EvaluationConfig {
   // (core/descriptor_normalizer.h), fitted on the first learn traversal's
   // own frames: "bubble_z_l2", "bubble_z_cos" (all 600 dimensions),
   // "bubble_z_cos_nohue" (intensity block only), "bubble_z_cos_nohue_nodc"
-  // (also without the DC harmonic), and, when the thumbnail baseline runs,
+  // (also without the DC harmonic), "bubble_zt_*" (the same, each traversal
+  // standardised by its own statistics), "bubble_zb_cos_nohue" (each block
+  // first standardised per frame), and, when the thumbnail baseline runs,
   // "bubble_z_nohue+thumbnail" (each distance matrix divided by its median,
   // then summed). The place pipeline is unaffected.
   bool zscore_rows = false;

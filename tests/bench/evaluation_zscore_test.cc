@@ -24,8 +24,8 @@ std::vector<cv::Mat> PanFrames(int seed) {
 }
 
 const std::vector<std::string> kZRows = {
-    "bubble_z_l2",   "bubble_z_cos",        "bubble_z_cos_nohue",      "bubble_z_cos_nohue_nodc",
-    "bubble_zt_cos", "bubble_zt_cos_nohue", "bubble_zt_cos_nohue_nodc"};
+    "bubble_z_l2",   "bubble_z_cos",        "bubble_z_cos_nohue",       "bubble_z_cos_nohue_nodc",
+    "bubble_zt_cos", "bubble_zt_cos_nohue", "bubble_zt_cos_nohue_nodc", "bubble_zb_cos_nohue"};
 
 absl::StatusOr<EvaluationReport> RunOnDuplicates(bool zscore_rows,
                                                  std::vector<std::string> baselines) {

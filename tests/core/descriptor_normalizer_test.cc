@@ -78,6 +78,26 @@ TEST(DescriptorNormalizerTest, RefitUsesTheNewStatistics) {
   EXPECT_GT(std::abs((*other)[0]), 1.0f);
 }
 
+TEST(DescriptorNormalizerTest, BlockStandardisationRemovesAFrameWideGain) {
+  // Three references with varied blocks; a query equal to reference 1 with
+  // every value scaled and shifted maps to reference 1's output only when
+  // blocks are standardised per frame.
+  const auto refs = Ramp(3, 0.1f);
+  std::vector<float> gained = refs[1];
+  for (float& v : gained) v = 0.5f * v + 0.2f;
+  DescriptorNormalizerOptions options;
+  options.standardize_blocks_per_frame = true;
+  auto blocked = DescriptorNormalizer::Fit(refs, options);
+  auto plain = DescriptorNormalizer::Fit(refs);
+  ASSERT_TRUE(blocked.ok() && plain.ok()) << blocked.status();
+  auto a = blocked->Apply(refs[1]), b = blocked->Apply(gained);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_LT(EuclideanDistance(*a, *b), 1e-2);
+  auto c = plain->Apply(refs[1]), d = plain->Apply(gained);
+  ASSERT_TRUE(c.ok() && d.ok());
+  EXPECT_GT(EuclideanDistance(*c, *d), 1.0);
+}
+
 TEST(DescriptorNormalizerTest, BadInputIsAnError) {
   EXPECT_FALSE(DescriptorNormalizer::Fit(Ramp(1, 0.1f)).ok());
   auto short_refs = Ramp(3, 0.1f);
