@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -103,6 +104,11 @@ absl::Status ParseFlags(int argc, char** argv, Flags* flags) {
   }
   if (flags->server.empty() == flags->spawn_server.empty()) {
     return absl::InvalidArgumentError("exactly one of --server and --spawn-server is required");
+  }
+  if (!flags->server.empty() && !absl::StartsWith(flags->server, "127.0.0.1:") &&
+      !absl::StartsWith(flags->server, "localhost:")) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--server ", flags->server, " is not on 127.0.0.1 (loopback only)"));
   }
   if (!flags->spawn_server.empty() && flags->data_dir.empty()) {
     return absl::InvalidArgumentError("--spawn-server needs --data-dir");
