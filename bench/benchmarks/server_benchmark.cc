@@ -1,13 +1,12 @@
 // Server benchmarks: image header checks and decoding, synced RocksDB
 // batches, and whole Navigate streams over loopback gRPC.
 #include <chrono>
-#include <cmath>
 #include <filesystem>
-#include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "bench/lib/synthetic_descriptors.h"
 #include "benchmark/benchmark.h"
 #include "core/frame_features.h"
 #include "grpcpp/grpcpp.h"
@@ -83,23 +82,6 @@ void BM_SyncedSessionWrite(benchmark::State& state) {
 }
 BENCHMARK(BM_SyncedSessionWrite)->Arg(4 << 10)->Arg(256 << 10)->Unit(benchmark::kMicrosecond);
 
-topos::v1::Descriptor Synthetic(int place, int frame, uint64_t fingerprint) {
-  std::mt19937 rng(static_cast<uint32_t>(place * 7919 + frame * 104729 + 17));
-  std::uniform_real_distribution<float> noise(-0.02f, 0.02f);
-  std::uniform_real_distribution<float> wild(0.2f, 8.0f);
-  topos::v1::Descriptor d;
-  d.set_config_fingerprint(fingerprint);
-  d.set_value_mean(0.5f);
-  d.set_value_variance(0.05f);
-  d.set_has_hue(true);
-  for (int i = 0; i < kBubbleDescriptorLength; ++i) {
-    d.add_values(place < 0 ? wild(rng)
-                           : 2.0f + 1.5f * (1.0f + std::sin(0.37f * i * (place + 1) + place)) +
-                                 noise(rng));
-  }
-  return d;
-}
-
 // A whole Navigate stream of precomputed descriptors per iteration: places
 // of 20 frames with 6-frame transitions, so detection, learning and synced
 // commits are all in the measured path (not the descriptor itself).
@@ -143,7 +125,7 @@ void BM_NavigateDescriptors(benchmark::State& state) {
       topos::v1::NavigateRequest request;
       request.mutable_frame()->set_sequence_number(i + 1);
       *request.mutable_frame()->mutable_precomputed_descriptor() =
-          Synthetic(place % 50, i, map.descriptor_fingerprint());
+          bench::SyntheticDescriptor(place % 50, i, map.descriptor_fingerprint());
       stream->Write(request);
     }
     stream->WritesDone();

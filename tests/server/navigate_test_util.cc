@@ -1,10 +1,7 @@
 #include "tests/server/navigate_test_util.h"
 
-#include <cmath>
-#include <random>
 #include <thread>
 
-#include "core/frame_features.h"
 
 namespace topos::testing {
 
@@ -26,27 +23,6 @@ std::unique_ptr<topos::v1::Topos::Stub> Connect(int port) {
   auto channel = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port),
                                            grpc::InsecureChannelCredentials(), args);
   return topos::v1::Topos::NewStub(channel);
-}
-
-topos::v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint) {
-  std::mt19937 rng(static_cast<uint32_t>(place * 7919 + frame * 104729 + 17));
-  std::uniform_real_distribution<float> noise(-0.02f, 0.02f);
-  std::uniform_real_distribution<float> wild(0.2f, 8.0f);
-  topos::v1::Descriptor d;
-  d.set_config_fingerprint(fingerprint);
-  d.set_value_mean(0.5f);
-  d.set_value_variance(0.05f);
-  d.set_has_hue(true);
-  for (int i = 0; i < kBubbleDescriptorLength; ++i) {
-    float v;
-    if (place < 0) {
-      v = wild(rng);
-    } else {
-      v = 2.0f + 1.5f * (1.0f + std::sin(0.37f * i * (place + 1) + place)) + noise(rng);
-    }
-    d.add_values(v);
-  }
-  return d;
 }
 
 std::vector<topos::v1::Frame> SyntheticRun(const std::vector<int>& places, int frames_per_place,

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/lib/synthetic_descriptors.h"
 #include "grpcpp/grpcpp.h"
 #include "server/topos_server.h"
 #include "topos/v1/topos_service.grpc.pb.h"
@@ -20,10 +21,8 @@ server::ServerOptions LoopbackOptions(const std::string& data_dir);
 
 std::unique_ptr<topos::v1::Topos::Stub> Connect(int port);
 
-// A synthetic descriptor: frames of the same `place` are near-identical
-// (coherent), frames of different places or transitions (place < 0) are far
-// apart (incoherent). Deterministic in (place, frame).
-topos::v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint);
+// See bench/lib/synthetic_descriptors.h.
+using ::topos::bench::SyntheticDescriptor;
 
 // Frames: for each place id in `places`, `frames_per_place` frames of it
 // followed by `transition` transition frames; sequence numbers from

@@ -1,0 +1,20 @@
+// Synthetic precomputed descriptors for server tests and benchmarks: streams
+// with exactly known places, without decoding or describing images.
+#ifndef TOPOS_BENCH_LIB_SYNTHETIC_DESCRIPTORS_H_
+#define TOPOS_BENCH_LIB_SYNTHETIC_DESCRIPTORS_H_
+
+#include <cstdint>
+
+#include "topos/v1/descriptor.pb.h"
+
+namespace topos::bench {
+
+// A 600-value descriptor: frames of the same `place` (>= 0) are
+// near-identical (coherent), frames of different places or transitions
+// (place < 0) are far apart (incoherent). Deterministic in (place, frame);
+// tagged with `fingerprint` so a map with that fingerprint accepts it.
+v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint);
+
+}  // namespace topos::bench
+
+#endif  // TOPOS_BENCH_LIB_SYNTHETIC_DESCRIPTORS_H_
