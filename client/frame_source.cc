@@ -8,6 +8,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "core/image_header.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/videoio.hpp"
 
@@ -22,8 +23,7 @@ bool IsImageFile(const std::filesystem::path& p) {
 
 class ImageFolderSource final : public FrameSource {
  public:
-  explicit ImageFolderSource(std::vector<std::filesystem::path> files)
-      : files_(std::move(files)) {}
+  explicit ImageFolderSource(std::vector<std::filesystem::path> files) : files_(std::move(files)) {}
 
   absl::StatusOr<EncodedFrame> Next() override {
     if (next_ >= files_.size()) return absl::OutOfRangeError("end of image folder");
@@ -36,17 +36,13 @@ class ImageFolderSource final : public FrameSource {
     frame.data = buffer.str();
     frame.label = path.filename().string();
     // The server checks the claimed size against the file's header; read it
-    // the cheap way (decoding the header only is not exposed by OpenCV, so
-    // decode at reduced size when possible).
-    try {
-      cv::Mat raw(1, static_cast<int>(frame.data.size()), CV_8UC1, frame.data.data());
-      cv::Mat image = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-      if (image.empty()) return absl::InvalidArgumentError(absl::StrCat(frame.label, ": not an image"));
-      frame.width = image.cols;
-      frame.height = image.rows;
-    } catch (const cv::Exception& e) {
-      return absl::InvalidArgumentError(absl::StrCat(frame.label, ": ", e.what()));
+    // from the header too, without decoding the frame.
+    absl::StatusOr<ImageHeader> header = ReadImageHeader(frame.data);
+    if (!header.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(frame.label, ": ", header.status().message()));
     }
+    frame.width = static_cast<int>(header->width);
+    frame.height = static_cast<int>(header->height);
     return frame;
   }
 
@@ -111,8 +107,9 @@ absl::StatusOr<std::unique_ptr<FrameSource>> OpenVideo(const std::string& path_o
   std::string_view spec = path_or_device;
   if (spec.rfind("/dev/video", 0) == 0) spec.remove_prefix(10);
   try {
-    bool opened = absl::SimpleAtoi(absl::string_view(spec.data(), spec.size()), &device) ? capture->open(device, cv::CAP_ANY)
-                                                  : capture->open(path_or_device, cv::CAP_ANY);
+    bool opened = absl::SimpleAtoi(absl::string_view(spec.data(), spec.size()), &device)
+                      ? capture->open(device, cv::CAP_ANY)
+                      : capture->open(path_or_device, cv::CAP_ANY);
     if (!opened) return absl::NotFoundError(absl::StrCat("cannot open video ", path_or_device));
   } catch (const cv::Exception& e) {
     return absl::NotFoundError(absl::StrCat("cannot open video ", path_or_device, ": ", e.what()));

@@ -21,22 +21,16 @@
 #include <string_view>
 
 #include "absl/status/statusor.h"
+#include "core/image_header.h"
 #include "opencv2/core.hpp"
 #include "topos/v1/navigate.pb.h"
 
 namespace topos::server {
 
-enum class ImageFormat { kJpeg, kPng };
+using ::topos::ImageFormat;
+using ::topos::ImageHeader;
 
-struct ImageHeader {
-  ImageFormat format = ImageFormat::kJpeg;
-  int64_t width = 0;
-  int64_t height = 0;
-};
-
-// Reads the format and dimensions from the first bytes of a JPEG or PNG
-// file. INVALID_ARGUMENT (naming `field`) for anything else, or a header
-// with zero dimensions.
+// core/image_header.h's ReadImageHeader, with the error naming `field`.
 absl::StatusOr<ImageHeader> ParseImageHeader(std::string_view data, const std::string& field);
 
 class ImageDecoder {
