@@ -106,29 +106,4 @@ std::vector<Eigen::MatrixXd> FilterCellMeans(const cv::Mat& grey, const FilterBa
   return means;
 }
 
-Eigen::MatrixXd ChannelCellMeans(const cv::Mat& channel, const PanTiltTable& table,
-                                 double divisor) {
-  const int n_pan = table.pan_bins();
-  const int n_tilt = table.tilt_bins();
-  // 32-bit sums while they cannot overflow (OpenCV vectorises that case).
-  const bool fits_int32 = static_cast<double>(channel.total()) * 255.0 < 2147483647.0;
-  thread_local cv::Mat integral;
-  cv::integral(channel, integral, fits_int32 ? CV_32S : CV_64F);
-  auto at = [&](int row, int col) -> double {
-    return fits_int32 ? integral.at<int32_t>(row, col) : integral.at<double>(row, col);
-  };
-  Eigen::MatrixXd means(n_pan, n_tilt);
-  for (int t = 0; t < n_tilt; ++t) {
-    const int r0 = table.tilt_begin[t];
-    const int r1 = table.tilt_begin[t + 1];
-    for (int p = 0; p < n_pan; ++p) {
-      const int c0 = table.pan_begin[p];
-      const int c1 = table.pan_begin[p + 1];
-      const double sum = at(r1, c1) - at(r0, c1) - at(r1, c0) + at(r0, c0);
-      means(p, t) = sum / (static_cast<double>(r1 - r0) * (c1 - c0) * divisor);
-    }
-  }
-  return means;
-}
-
 }  // namespace topos

@@ -41,10 +41,6 @@ namespace topos {
 std::vector<Eigen::MatrixXd> FilterCellMeans(const cv::Mat& grey, const FilterBank& bank,
                                              const PanTiltTable& table);
 
-// The n_pan x n_tilt matrix of cell means of `channel` (CV_8UC1, the table's
-// size), each divided by `divisor`.
-Eigen::MatrixXd ChannelCellMeans(const cv::Mat& channel, const PanTiltTable& table, double divisor);
-
 }  // namespace topos
 
 #endif  // TOPOS_CORE_BUBBLE_CELL_MEANS_H_
