@@ -1,12 +1,27 @@
 // topos-eval: replays traversals through the core pipeline into one map and
-// scores place recognition and frame retrieval (bench/lib/evaluation.h has
-// the counting rules).
+// scores place detection, place recognition and frame retrieval
+// (bench/lib/evaluation.h and the headers it names have the rules).
 //
-//   topos-eval --learn DIR [--learn DIR...] --revisit DIR [--revisit DIR...]
-//              (--gt CSV | --gt-by-index) [--tolerance K] [--method NAME]
-//              [--no-subplaces] [--tau-r X] [--config thesis|default|FILE]
-//              [--baselines thumbnail,orb|none] [--retrieval-only] [--json]
+//   topos-eval --learn DIR [--labels CSV] [--learn DIR...] --revisit DIR [--labels CSV]
+//              [--revisit DIR...] (--gt CSV | --gt-by-index) [--tolerance K]
+//              [--method NAME|all] [--no-subplaces] [--tau-r X] [--tau-r-sweep]
+//              [--no-tau-r-sweep] [--config thesis|default|FILE]
+//              [--baselines thumbnail,orb|none] [--retrieval-only] [--json] [--out DIR]
 //              [--descriptor-normalisation none|zscore]
+//
+// Place labels: DIR/labels.csv (as topos-sim writes it) is read when it
+// exists; --labels CSV right after a --learn/--revisit gives that traversal's
+// labels explicitly. Labelled traversals get place-detection precision/recall.
+//
+// Tables: place recognition for tau_r in {1.0, 1.2, 1.4, 1.6, 1.8}, with and
+// without subplaces (--tau-r-sweep, the default). --tau-r X sets the
+// configured tau_r (the headline figures) and, unless --tau-r-sweep is also
+// given, reduces the tables to X; --no-tau-r-sweep keeps only the configured
+// value. --method all adds every illumination method to the tables (the
+// configured method, from --config, stays the headline).
+//
+// --out DIR writes report.md, report.json, one CSV per table and pr_<query>.png
+// precision-recall plots; stdout still gets the Markdown (or --json).
 //
 // --descriptor-normalisation zscore adds retrieval rows with descriptors
 // standardised per dimension on the first learn traversal (bubble_z_*; see
@@ -26,6 +41,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "bench/lib/evaluation.h"
+#include "bench/lib/evaluation_report.h"
 #include "core/allocator_tuning.h"
 #include "core/illumination.h"
 #include "google/protobuf/text_format.h"
@@ -35,14 +51,19 @@
 namespace {
 
 constexpr char kUsage[] =
-    "usage: topos-eval --learn DIR [--learn DIR...] --revisit DIR [--revisit DIR...]\n"
-    "                  (--gt CSV | --gt-by-index) [--tolerance K] [--method NAME]\n"
-    "                  [--no-subplaces] [--tau-r X] [--config thesis|default|FILE]\n"
-    "                  [--baselines thumbnail,orb|none] [--retrieval-only] [--json]\n"
+    "usage: topos-eval --learn DIR [--labels CSV] [--learn DIR...]\n"
+    "                  --revisit DIR [--labels CSV] [--revisit DIR...]\n"
+    "                  (--gt CSV | --gt-by-index) [--tolerance K] [--method NAME|all]\n"
+    "                  [--no-subplaces] [--tau-r X] [--tau-r-sweep] [--no-tau-r-sweep]\n"
+    "                  [--config thesis|default|FILE] [--baselines thumbnail,orb|none]\n"
+    "                  [--retrieval-only] [--json] [--out DIR]\n"
     "                  [--descriptor-normalisation none|zscore]\n";
 
 struct Args {
   std::vector<std::string> learn, revisit;
+  // Explicit labels CSV per traversal ("" = DIR/labels.csv if present).
+  std::vector<std::string> learn_labels, revisit_labels;
+  bool last_was_learn = false;  // which list --labels applies to
   std::string gt_csv;
   bool gt_by_index = false;
   int tolerance = 2;
@@ -55,6 +76,9 @@ struct Args {
   bool json = false;
   bool retrieval_only = false;
   bool zscore = false;
+  // 1: --tau-r-sweep, 0: --no-tau-r-sweep, -1: not given.
+  int tau_r_sweep = -1;
+  std::string out_dir;
 };
 
 absl::Status Parse(int argc, char** argv, Args* a) {
@@ -77,12 +101,28 @@ absl::Status Parse(int argc, char** argv, Args* a) {
       a->retrieval_only = true;
       continue;
     }
+    if (flag == "--tau-r-sweep" || flag == "--no-tau-r-sweep") {
+      a->tau_r_sweep = flag == "--tau-r-sweep" ? 1 : 0;
+      continue;
+    }
     if (i + 1 >= argc) return absl::InvalidArgumentError(absl::StrCat(flag, " needs a value"));
     const std::string value = argv[++i];
     if (flag == "--learn") {
       a->learn.push_back(value);
+      a->learn_labels.emplace_back();
+      a->last_was_learn = true;
     } else if (flag == "--revisit") {
       a->revisit.push_back(value);
+      a->revisit_labels.emplace_back();
+      a->last_was_learn = false;
+    } else if (flag == "--labels") {
+      std::vector<std::string>& labels = a->last_was_learn ? a->learn_labels : a->revisit_labels;
+      if (labels.empty()) {
+        return absl::InvalidArgumentError("--labels must follow the --learn/--revisit it labels");
+      }
+      labels.back() = value;
+    } else if (flag == "--out") {
+      a->out_dir = value;
     } else if (flag == "--gt") {
       a->gt_csv = value;
     } else if (flag == "--tolerance") {
@@ -145,12 +185,17 @@ absl::StatusOr<topos::bench::EvaluationConfig> MakeConfig(const Args& a) {
     config.detector = settings->detector;
     config.memory = settings->memory;
   }
-  if (!a.method.empty()) {
+  if (a.method == "all") {
+    for (int m = 0; m <= static_cast<int>(topos::IlluminationMethod::kAdaptiveGamma); ++m) {
+      config.methods.push_back(static_cast<topos::IlluminationMethod>(m));
+    }
+  } else if (!a.method.empty()) {
     absl::StatusOr<topos::IlluminationMethod> m = topos::ParseIlluminationMethod(a.method);
     if (!m.ok()) return m.status();
     config.descriptor.illumination.method = *m;
   }
   if (a.have_tau_r) config.memory.recognition_threshold = a.tau_r;
+  if (a.tau_r_sweep == 0 || (a.have_tau_r && a.tau_r_sweep != 1)) config.tau_r_sweep.clear();
   config.subplaces = !a.no_subplaces;
   config.places = !a.retrieval_only;
   config.tolerance = a.tolerance;
@@ -168,16 +213,20 @@ absl::Status Run(const Args& a) {
   absl::StatusOr<topos::bench::EvaluationConfig> config = MakeConfig(a);
   if (!config.ok()) return config.status();
   std::vector<topos::bench::Traversal> learn, revisit;
-  for (const std::string& dir : a.learn) {
-    absl::StatusOr<topos::bench::Traversal> t = topos::bench::LoadTraversal(dir);
-    if (!t.ok()) return t.status();
-    learn.push_back(std::move(*t));
-  }
-  for (const std::string& dir : a.revisit) {
-    absl::StatusOr<topos::bench::Traversal> t = topos::bench::LoadTraversal(dir);
-    if (!t.ok()) return t.status();
-    revisit.push_back(std::move(*t));
-  }
+  auto load = [](const std::vector<std::string>& dirs, const std::vector<std::string>& labels,
+                 std::vector<topos::bench::Traversal>* out) -> absl::Status {
+    for (size_t i = 0; i < dirs.size(); ++i) {
+      absl::StatusOr<topos::bench::Traversal> t = topos::bench::LoadTraversal(dirs[i]);
+      if (!t.ok()) return t.status();
+      if (!labels[i].empty()) {
+        if (absl::Status s = topos::bench::LoadPlaceLabels(labels[i], &*t); !s.ok()) return s;
+      }
+      out->push_back(std::move(*t));
+    }
+    return absl::OkStatus();
+  };
+  if (absl::Status s = load(a.learn, a.learn_labels, &learn); !s.ok()) return s;
+  if (absl::Status s = load(a.revisit, a.revisit_labels, &revisit); !s.ok()) return s;
   std::vector<topos::bench::Traversal> all = learn;
   all.insert(all.end(), revisit.begin(), revisit.end());
   absl::StatusOr<topos::bench::CorrespondenceTable> table = [&]() {
@@ -195,6 +244,9 @@ absl::Status Run(const Args& a) {
   absl::StatusOr<topos::bench::EvaluationReport> report =
       topos::bench::RunEvaluation(learn, revisit, *table, *config);
   if (!report.ok()) return report.status();
+  if (!a.out_dir.empty()) {
+    if (absl::Status s = topos::bench::WriteReportFiles(*report, a.out_dir); !s.ok()) return s;
+  }
   const std::string out =
       a.json ? topos::bench::ReportToJson(*report) : topos::bench::ReportToMarkdown(*report);
   std::fputs(out.c_str(), stdout);

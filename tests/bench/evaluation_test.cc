@@ -1,4 +1,5 @@
 #include "bench/lib/evaluation.h"
+#include "bench/lib/evaluation_report.h"
 
 #include <fstream>
 #include <string>
