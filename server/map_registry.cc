@@ -1,6 +1,7 @@
 #include "server/map_registry.h"
 
 #include <utility>
+#include <vector>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -93,14 +94,35 @@ absl::StatusOr<std::shared_ptr<MapRuntime>> MapRegistry::Get(const std::string& 
 
 absl::Status MapRegistry::Delete(const std::string& map_id) {
   std::lock_guard<std::mutex> load_lock(load_mutex_);
+  std::shared_ptr<MapRuntime> runtime;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (auto it = runtimes_.find(map_id); it != runtimes_.end()) {
       TOPOS_RETURN_IF_ERROR(it->second->MarkDeletedIfIdle());
+      runtime = std::move(it->second);
       runtimes_.erase(it);
     }
   }
-  return store_->DeleteMap(map_id);
+  absl::Status deleted = store_->DeleteMap(map_id);
+  if (runtime != nullptr) {
+    // The runtime is out of the registry either way, so its watchers would
+    // never see another event: end them now.
+    runtime->EndWatchers(
+        deleted.ok()
+            ? absl::NotFoundError(absl::StrCat("map maps/", map_id, " was deleted"))
+            : absl::AbortedError(absl::StrCat("map maps/", map_id,
+                                              " is being deleted; watch again if it remains")));
+  }
+  return deleted;
+}
+
+void MapRegistry::EndAllWatchers(const absl::Status& why) {
+  std::vector<std::shared_ptr<MapRuntime>> runtimes;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [id, runtime] : runtimes_) runtimes.push_back(runtime);
+  }
+  for (const auto& runtime : runtimes) runtime->EndWatchers(why);
 }
 
 void MapRegistry::Evict(const std::string& map_id) {

@@ -39,9 +39,13 @@ class MapRegistry {
   // DATA_LOSS, FAILED_PRECONDITION (fingerprint mismatch).
   absl::StatusOr<std::shared_ptr<MapRuntime>> Get(const std::string& map_id);
 
-  // Deletes the map and its records. FAILED_PRECONDITION while a session is
-  // attached to it; NOT_FOUND.
+  // Deletes the map and its records, and ends its watchers (NOT_FOUND
+  // naming the map). FAILED_PRECONDITION while a session is attached to it;
+  // NOT_FOUND.
   absl::Status Delete(const std::string& map_id);
+
+  // Ends the watchers of every loaded map with `why` (server drain).
+  void EndAllWatchers(const absl::Status& why);
 
   // Forgets a cached runtime (after an import failed to load, for instance).
   void Evict(const std::string& map_id);

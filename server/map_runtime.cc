@@ -83,9 +83,13 @@ absl::Status MapRuntime::ReloadLocked() {
   if (!header.has_value()) {
     TOPOS_ASSIGN_OR_RETURN(PlaceMemory memory, PlaceMemory::Create(settings_.memory));
     memory_.emplace(std::move(memory));
+    header_ = memory_->ToProto();  // empty: no places, no nodes
   } else {
     TOPOS_ASSIGN_OR_RETURN(topos::v1::MemoryState state,
                            ParseStored<topos::v1::MemoryState>(*header, "memory header"));
+    header_ = state;
+    header_.clear_places();
+    header_.clear_nodes();
     TOPOS_ASSIGN_OR_RETURN(std::vector<storage::StoredRecord> places,
                            store_->ListRecords(map_id_, RECORD_KIND_PLACE, "", 0));
     for (const storage::StoredRecord& record : places) {
@@ -152,13 +156,19 @@ absl::Status MapRuntime::WriteLocked(MapWriteBatch* batch, int64_t new_frames) {
     metrics_->CountDbWriteError();
     return status;
   }
+  size_t bytes = batch->map_id.size() + updated.ByteSizeLong();
+  for (const RecordWrite& write : batch->writes) {
+    bytes += write.key.size() + (write.value.has_value() ? write.value->size() : 0);
+  }
+  metrics_->CountDbWriteBytes(static_cast<double>(bytes));
   map_ = std::move(updated);
   return absl::OkStatus();
 }
 
-absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
-    const DetectedPlace& place, const std::string& robot_id,
-    const topos::v1::SessionRecord& session, int64_t new_frames) {
+absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(const DetectedPlace& place,
+                                                               const std::string& robot_id,
+                                                               const SessionWrite& session,
+                                                               int64_t new_frames) {
   std::unique_lock<std::shared_mutex> lock(mutex_);
   TOPOS_RETURN_IF_ERROR(broken_);
   const int size_before = memory_->size();
@@ -185,6 +195,7 @@ absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
   }
 
   MapWriteBatch batch;
+  std::optional<topos::v1::MemoryState> new_header;
   absl::Status build = [&]() -> absl::Status {
     for (uint64_t id : decision.changed_places) {
       TOPOS_ASSIGN_OR_RETURN(topos::v1::LearnedPlaceRecord record, memory_->PlaceRecord(id));
@@ -194,17 +205,25 @@ absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
       TOPOS_ASSIGN_OR_RETURN(topos::v1::TreeNodeRecord record, memory_->NodeRecord(key));
       batch.writes.push_back({RECORD_KIND_TREE, NodeKey(key), record.SerializeAsString()});
     }
-    if (memory_->size() != size_before || size_before == 0) {
+    if (memory_->size() != size_before) {
       // The header (next id, frozen scale) only changes when a place is
-      // learned. TODO(memory): a header-only accessor would avoid
-      // serialising the whole memory here.
-      topos::v1::MemoryState header = memory_->ToProto();
-      header.clear_places();
-      header.clear_nodes();
-      batch.writes.push_back({RECORD_KIND_TREE, kHeaderKey, header.SerializeAsString()});
+      // learned. The scale freezes with the first place, so only then is
+      // the header taken from the memory (of one place); after that only
+      // the next id moves.
+      if (size_before == 0) {
+        new_header = memory_->ToProto();
+        new_header->clear_places();
+        new_header->clear_nodes();
+      } else {
+        new_header = header_;
+        new_header->set_next_place_id(static_cast<uint64_t>(memory_->size()) + 1);
+      }
+      batch.writes.push_back({RECORD_KIND_TREE, kHeaderKey, new_header->SerializeAsString()});
     }
+    batch.writes.insert(batch.writes.end(), session.frame_writes.begin(),
+                        session.frame_writes.end());
     batch.writes.push_back(
-        {RECORD_KIND_SESSION, session.session_id(), session.SerializeAsString()});
+        {RECORD_KIND_SESSION, session.record.session_id(), session.record.SerializeAsString()});
     batch.writes.push_back(
         {RECORD_KIND_EVENT, EventKey(next_event_id_), event.SerializeAsString()});
     return absl::OkStatus();
@@ -223,6 +242,7 @@ absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
     return written;
   }
   ++next_event_id_;
+  if (new_header.has_value()) header_ = *std::move(new_header);
   if (learned) {
     learn_times_[decision.place_id] = event.event_time();
     metrics_->CountPlaceLearned();
@@ -234,14 +254,33 @@ absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(
   return committed;
 }
 
-absl::Status MapRuntime::CommitSession(const topos::v1::SessionRecord& session, int64_t new_frames,
+absl::Status MapRuntime::CommitSession(const SessionWrite& session, int64_t new_frames,
                                        bool sync) {
   std::unique_lock<std::shared_mutex> lock(mutex_);
   TOPOS_RETURN_IF_ERROR(broken_);
   MapWriteBatch batch;
   batch.sync = sync;
-  batch.writes.push_back({RECORD_KIND_SESSION, session.session_id(), session.SerializeAsString()});
+  batch.writes = session.frame_writes;
+  batch.writes.push_back(
+      {RECORD_KIND_SESSION, session.record.session_id(), session.record.SerializeAsString()});
   return WriteLocked(&batch, new_frames);
+}
+
+absl::StatusOr<std::vector<storage::StoredRecord>> MapRuntime::LoadSessionRecords(
+    const std::string& prefix) const {
+  constexpr int kPage = 256;
+  std::vector<storage::StoredRecord> out;
+  std::string after = prefix;
+  while (true) {
+    TOPOS_ASSIGN_OR_RETURN(std::vector<storage::StoredRecord> page,
+                           store_->ListRecords(map_id_, RECORD_KIND_SESSION, after, kPage));
+    for (storage::StoredRecord& record : page) {
+      if (record.key.rfind(prefix, 0) != 0) return out;  // past the prefix
+      out.push_back(std::move(record));
+    }
+    if (static_cast<int>(page.size()) < kPage) return out;
+    after = out.back().key;
+  }
 }
 
 absl::StatusOr<std::optional<topos::v1::SessionRecord>> MapRuntime::LoadSession(
@@ -319,9 +358,11 @@ std::vector<topos::v1::Place> MapRuntime::ListPlaces(uint64_t after_id, int limi
 }
 
 absl::StatusOr<topos::v1::MapArchive> MapRuntime::Export() const {
-  // The shared lock keeps writers out, so the store's snapshot and the
-  // memory agree.
-  std::shared_lock<std::shared_mutex> lock(mutex_);
+  // No runtime lock: the archive comes from the store alone, read from one
+  // RocksDB snapshot, and every write of this map is one atomic batch
+  // (records, session, event and Map together), so the snapshot is always a
+  // complete state of the map. Holding the shared lock here kept every
+  // writer of the map waiting for the whole scan.
   return store_->ExportMap(map_id_);
 }
 
@@ -355,21 +396,44 @@ int MapRuntime::attached_sessions() const {
   return static_cast<int>(attached_.size());
 }
 
-int MapRuntime::AddWatcher(std::function<void(const topos::v1::NavigateEvent&)> watcher) {
+absl::StatusOr<int> MapRuntime::AddWatcher(MapWatcher watcher) {
   std::lock_guard<std::mutex> lock(watchers_mutex_);
+  TOPOS_RETURN_IF_ERROR(watchers_ended_);
   const int id = next_watcher_id_++;
+  if (watcher.include_frame_results) frame_watchers_.fetch_add(1);
   watchers_.emplace(id, std::move(watcher));
   return id;
 }
 
 void MapRuntime::RemoveWatcher(int id) {
   std::lock_guard<std::mutex> lock(watchers_mutex_);
-  watchers_.erase(id);
+  auto it = watchers_.find(id);
+  if (it == watchers_.end()) return;
+  if (it->second.include_frame_results) frame_watchers_.fetch_sub(1);
+  watchers_.erase(it);
 }
 
 void MapRuntime::Publish(const topos::v1::NavigateEvent& event) const {
   std::lock_guard<std::mutex> lock(watchers_mutex_);
-  for (const auto& [id, watcher] : watchers_) watcher(event);
+  for (const auto& [id, watcher] : watchers_) watcher.on_event(event);
+}
+
+void MapRuntime::PublishFrameEvent(const topos::v1::NavigateEvent& event) const {
+  std::lock_guard<std::mutex> lock(watchers_mutex_);
+  for (const auto& [id, watcher] : watchers_) {
+    if (watcher.include_frame_results) watcher.on_event(event);
+  }
+}
+
+void MapRuntime::EndWatchers(const absl::Status& why) {
+  std::lock_guard<std::mutex> lock(watchers_mutex_);
+  if (watchers_ended_.ok()) watchers_ended_ = why;
+  std::map<int, MapWatcher> ended;
+  ended.swap(watchers_);
+  frame_watchers_.store(0);
+  // Under watchers_mutex_, as Publish calls on_event: a watcher never gets
+  // an event after its on_end, and RemoveWatcher of an ended id is a no-op.
+  for (auto& [id, watcher] : ended) watcher.on_end(watchers_ended_);
 }
 
 absl::StatusOr<DetectedPlace> PlaceFromDescriptors(std::vector<uint64_t> frame_ids,

@@ -7,15 +7,17 @@
 // and the updated Map go to the store in ONE synced WriteBatch before the
 // caller sends any event about it. So two robots detecting the same place at
 // once are serialised, and the second is recognised against the place the
-// first learned. Readers (Recognize, GetPlace, ListPlaces, Export) take the
-// shared lock and see a consistent memory.
+// first learned. Readers (Recognize, GetPlace, ListPlaces) take the shared
+// lock and see a consistent memory; Export reads a store snapshot instead.
 //
 // Records (storage/map_store.h): RECORD_KIND_PLACE key = 16 hex digits of
 // the place id -> topos.v1.LearnedPlaceRecord; RECORD_KIND_TREE key "header"
 // -> topos.v1.MemoryState without places and nodes, key "node/" + 8 hex
 // digits -> topos.v1.TreeNodeRecord; RECORD_KIND_SESSION key = session id ->
-// topos.v1.SessionRecord; RECORD_KIND_EVENT key = 16 hex digits of a per-map
-// counter -> topos.v1.NavigateEvent (place learned / recognised).
+// topos.v1.SessionRecord, and key = session id + "/frame/" + 16 hex digits
+// of a frame id -> topos.v1.DetectorFrame (server/session_frames.h);
+// RECORD_KIND_EVENT key = 16 hex digits of a per-map counter ->
+// topos.v1.NavigateEvent (place learned / recognised).
 //
 // Ownership: owned by the MapRegistry; borrows the store and metrics, which
 // outlive it. Thread-safe.
@@ -41,6 +43,7 @@
 #include "server/map_settings.h"
 #include "server/metrics.h"
 #include "storage/map_store.h"
+#include "topos/v1/memory_state.pb.h"
 #include "topos/v1/map.pb.h"
 #include "topos/v1/map_archive.pb.h"
 #include "topos/v1/navigate.pb.h"
@@ -48,6 +51,26 @@
 #include "topos/v1/session.pb.h"
 
 namespace topos::server {
+
+// A session's state as written: its record (detector state without frame
+// values, see server/session_frames.h) and the puts and deletes of the
+// frame records that changed since the session's previous write.
+struct SessionWrite {
+  topos::v1::SessionRecord record;
+  std::vector<storage::RecordWrite> frame_writes;
+};
+
+// One WatchMap client, as the runtime sees it.
+struct MapWatcher {
+  // Also receive every robot's FrameResult and FrameError events.
+  bool include_frame_results = false;
+  // Each event the watcher asked for, on the publishing thread; must not
+  // block.
+  std::function<void(const topos::v1::NavigateEvent&)> on_event;
+  // Called once when the map ends the watch (the map was deleted, the
+  // server is draining), with the reason; nothing is delivered after it.
+  std::function<void(const absl::Status&)> on_end;
+};
 
 // What the memory decided about one detected place, as committed.
 struct CommittedDecision {
@@ -73,23 +96,28 @@ class MapRuntime {
   // The Map resource with current counts.
   topos::v1::Map map() const;
 
-  // Recognise-or-learn `place` for `robot_id`, then commit the changed
-  // records, `session` (the robot's session state after the frame that
-  // closed the place) and the event in one synced batch. On a write error
-  // the memory is reloaded from the store (so it never runs ahead of disk)
-  // and the error returned: UNAVAILABLE / RESOURCE_EXHAUSTED / DATA_LOSS.
+  // Recognise-or-learn `place` for `robot_id`, then commit the records the
+  // decision changed (Decision::changed_places / changed_nodes, and the
+  // memory header only when a place was learned), `session` (the robot's
+  // session state after the frame that closed the place) and the event in
+  // one synced batch. On a write error the memory is reloaded from the store
+  // (so it never runs ahead of disk) and the error returned: UNAVAILABLE /
+  // RESOURCE_EXHAUSTED / DATA_LOSS.
   absl::StatusOr<CommittedDecision> ObserveAndCommit(const DetectedPlace& place,
                                                      const std::string& robot_id,
-                                                     const topos::v1::SessionRecord& session,
+                                                     const SessionWrite& session,
                                                      int64_t new_frames);
 
   // Stores a session's state (and the map's frame count) in one batch.
-  absl::Status CommitSession(const topos::v1::SessionRecord& session, int64_t new_frames,
-                             bool sync);
+  absl::Status CommitSession(const SessionWrite& session, int64_t new_frames, bool sync);
 
   // The stored session `session_id`, if any.
   absl::StatusOr<std::optional<topos::v1::SessionRecord>> LoadSession(
       const std::string& session_id) const;
+  // Every stored record of session `session_id` whose key starts with
+  // `prefix` (the session's frame records), in key order.
+  absl::StatusOr<std::vector<storage::StoredRecord>> LoadSessionRecords(
+      const std::string& prefix) const;
 
   // Query only.
   absl::StatusOr<Recognition> Recognize(const DetectedPlace& place) const;
@@ -102,7 +130,9 @@ class MapRuntime {
   // `maps/{map}/places/{id}`.
   std::string PlaceName(uint64_t place_id) const;
 
-  // Every record of the map, consistent with the memory.
+  // Every record of the map, from one store snapshot. Takes no lock of the
+  // runtime: every change of the map is one atomic batch, so a snapshot is
+  // always a state the map was in, and writers are never held up by it.
   absl::StatusOr<topos::v1::MapArchive> Export() const;
 
   // Marks a session as attached to a stream. ABORTED if it already is,
@@ -114,11 +144,18 @@ class MapRuntime {
   // otherwise no session can attach any more.
   absl::Status MarkDeletedIfIdle();
 
-  // Watchers receive every published event, on the publishing thread; they
-  // must not block. Returns an id for RemoveWatcher.
-  int AddWatcher(std::function<void(const topos::v1::NavigateEvent&)> watcher);
+  // Registers a watcher; returns an id for RemoveWatcher. Once EndWatchers
+  // ran, fails with its status (e.g. NOT_FOUND: the map was deleted).
+  absl::StatusOr<int> AddWatcher(MapWatcher watcher);
   void RemoveWatcher(int id);
+  // A place event (detected, learned, recognised): to every watcher.
   void Publish(const topos::v1::NavigateEvent& event) const;
+  // A FrameResult or FrameError: to the watchers that asked for them.
+  void PublishFrameEvent(const topos::v1::NavigateEvent& event) const;
+  // Cheap check so sessions skip PublishFrameEvent when nobody listens.
+  bool has_frame_watchers() const { return frame_watchers_.load(std::memory_order_relaxed) > 0; }
+  // Ends every watch with `why` (calling each on_end) and refuses new ones.
+  void EndWatchers(const absl::Status& why);
 
  private:
   MapRuntime(std::string map_id, storage::MapStore* store, ServerMetrics* metrics);
@@ -141,6 +178,10 @@ class MapRuntime {
   std::unique_ptr<BubbleDescriptor> extractor_;  // fixed after Load
   std::optional<PlaceMemory> memory_;            // guarded by mutex_
   uint64_t next_event_id_ = 1;                   // guarded by mutex_
+  // The stored memory header (MemoryState without places and nodes). Only
+  // next_place_id changes after the first learn (the feature scale freezes
+  // then), so a learn writes it without serialising the whole memory.
+  topos::v1::MemoryState header_;  // guarded by mutex_
   // Not OK once a failed write could not be undone in memory (the reload
   // from disk failed too): the memory may then hold a decision the disk does
   // not, so nothing more may be written. Guarded by mutex_.
@@ -154,8 +195,10 @@ class MapRuntime {
   bool deleted_ = false;            // guarded by sessions_mutex_
 
   mutable std::mutex watchers_mutex_;
-  int next_watcher_id_ = 1;                                                       // guarded
-  std::map<int, std::function<void(const topos::v1::NavigateEvent&)>> watchers_;  // guarded
+  int next_watcher_id_ = 1;             // guarded by watchers_mutex_
+  std::map<int, MapWatcher> watchers_;  // guarded by watchers_mutex_
+  absl::Status watchers_ended_;         // guarded by watchers_mutex_
+  std::atomic<int> frame_watchers_{0};  // watchers_ with include_frame_results
 };
 
 // A DetectedPlace built from descriptors alone (Recognize): mean, and

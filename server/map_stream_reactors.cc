@@ -49,39 +49,69 @@ WatchMapReactor::WatchMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
     return;
   }
   setup_pending_ = true;
-  env_->pool->Submit([this, name = request->map()] { Register(name); });
+  env_->pool->Submit([this, name = request->map(), frames = request->include_frame_results()] {
+    Register(name, frames);
+  });
 }
 
-void WatchMapReactor::Register(std::string map_name) {
+void WatchMapReactor::Register(std::string map_name, bool include_frame_results) {
   absl::StatusOr<std::string> map_id = ParseMapName(map_name, "map");
   absl::StatusOr<std::shared_ptr<MapRuntime>> runtime =
       map_id.ok() ? env_->registry->Get(*map_id)
                   : absl::StatusOr<std::shared_ptr<MapRuntime>>(map_id.status());
-  int watcher_id = 0;
-  if (runtime.ok()) {
-    watcher_id =
-        (*runtime)->AddWatcher([this](const topos::v1::NavigateEvent& event) { Enqueue(event); });
+  absl::StatusOr<int> watcher_id = absl::UnknownError("not registered");
+  if (!runtime.ok()) {
+    watcher_id = runtime.status();
+  } else {
+    MapWatcher watcher;
+    watcher.include_frame_results = include_frame_results;
+    watcher.on_event = [this](const topos::v1::NavigateEvent& event) { Enqueue(event); };
+    watcher.on_end = [this](const absl::Status& why) { EndFromMap(why); };
+    watcher_id = (*runtime)->AddWatcher(std::move(watcher));
   }
   bool finish = false;
   bool remove = false;
+  bool live = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    setup_pending_ = false;
-    if (!runtime.ok()) {
+    if (!watcher_id.ok()) {
+      setup_pending_ = false;
       ended_ = true;
-      end_status_ = ToGrpcStatus(runtime.status());
+      end_status_ = ToGrpcStatus(watcher_id.status());
+      finish = ShouldFinishLocked();
+    } else if (ended_) {
+      // Cancelled while registering, or the map ended the watch already
+      // (then on_end ran and the id is gone; removing it is a no-op).
+      setup_pending_ = false;
+      remove = true;
     } else {
+      // setup_pending_ stays set until the metadata is sent, so nothing
+      // finishes the call before that.
       runtime_ = *runtime;
-      watcher_id_ = watcher_id;
-      remove = ended_;  // cancelled while registering
+      watcher_id_ = *watcher_id;
+      live = true;
     }
-    if (!remove) finish = ShouldFinishLocked();
   }
   if (remove) {
-    (*runtime)->RemoveWatcher(watcher_id);
+    (*runtime)->RemoveWatcher(*watcher_id);
     std::lock_guard<std::mutex> lock(mutex_);
     watcher_id_ = 0;
     finish = ShouldFinishLocked();
+  }
+  if (live) {
+    // Initial metadata tells the client the watch is registered: every
+    // event published from now on reaches it. Sent before any write (Enqueue
+    // only queues until `registered_`), so it is never sent twice.
+    StartSendInitialMetadata();
+    bool start_write = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      setup_pending_ = false;
+      registered_ = true;
+      StartNextWriteLocked(&start_write);
+      finish = ShouldFinishLocked();
+    }
+    if (start_write) StartWrite(&write_buffer_);
   }
   if (finish) Finish(end_status_);
 }
@@ -101,8 +131,25 @@ void WatchMapReactor::Enqueue(const topos::v1::NavigateEvent& event) {
   if (start_write) StartWrite(&write_buffer_);
 }
 
+void WatchMapReactor::EndFromMap(const absl::Status& why) {
+  // Called by the runtime, under its watcher lock; the watcher is already
+  // forgotten there, so nothing is left to remove.
+  bool finish = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!ended_) {
+      ended_ = true;
+      end_status_ = ToGrpcStatus(why);
+    }
+    queue_.clear();
+    watcher_id_ = 0;
+    finish = ShouldFinishLocked();
+  }
+  if (finish) Finish(end_status_);
+}
+
 void WatchMapReactor::StartNextWriteLocked(bool* start_write) {
-  if (write_in_flight_ || ended_ || queue_.empty()) return;
+  if (!registered_ || write_in_flight_ || ended_ || queue_.empty()) return;
   write_buffer_ = std::move(queue_.front());
   queue_.pop_front();
   write_in_flight_ = true;

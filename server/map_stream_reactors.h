@@ -24,9 +24,13 @@
 namespace topos::server {
 
 // Streams every place event (detected, learned, recognised) published on a
-// map from the moment it is registered. A watcher that cannot keep up loses
-// its oldest events beyond kMaxQueuedEvents (counted as back-pressure)
-// rather than slowing the robots down.
+// map from the moment it is registered, and with include_frame_results also
+// every robot's FrameResult and FrameError. The server sends the initial
+// metadata once the watch is registered, so a client that waits for it
+// knows no later event is missed. A watcher that cannot keep up loses its
+// oldest events beyond kMaxQueuedEvents (counted as back-pressure) rather
+// than slowing the robots down. The watch ends with NOT_FOUND (naming the
+// map) when the map is deleted and with UNAVAILABLE when the server drains.
 class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::NavigateEvent> {
  public:
   static constexpr size_t kMaxQueuedEvents = 256;
@@ -38,8 +42,10 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   void OnDone() override;
 
  private:
-  void Register(std::string map_name);
+  void Register(std::string map_name, bool include_frame_results);
   void Enqueue(const topos::v1::NavigateEvent& event);
+  // The map ended the watch (deleted, draining).
+  void EndFromMap(const absl::Status& why);
   // Called with mutex_ held; returns true if the caller must call Finish.
   bool ShouldFinishLocked();
   void StartNextWriteLocked(bool* start_write);
@@ -50,6 +56,7 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   std::shared_ptr<MapRuntime> runtime_;         // guarded by mutex_
   int watcher_id_ = 0;                          // guarded by mutex_; 0 = none
   bool setup_pending_ = false;                  // guarded by mutex_
+  bool registered_ = false;                     // guarded by mutex_; metadata sent
   bool ended_ = false;                          // guarded by mutex_
   bool finish_called_ = false;                  // guarded by mutex_
   bool write_in_flight_ = false;                // guarded by mutex_

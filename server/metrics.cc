@@ -66,6 +66,11 @@ ServerMetrics::ServerMetrics(const std::string& version)
                           .Help("Failed RocksDB write batches")
                           .Register(*registry_)
                           .Add({});
+  db_write_bytes_ = &prometheus::BuildCounter()
+                         .Name("topos_db_write_bytes_total")
+                         .Help("Bytes of keys and values in successful RocksDB write batches")
+                         .Register(*registry_)
+                         .Add({});
   prometheus::BuildGauge()
       .Name("topos_build_info")
       .Help("Build metadata; always 1")

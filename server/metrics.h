@@ -45,6 +45,9 @@ class ServerMetrics {
   void ObserveRpc(const std::string& method, const std::string& code, double seconds);
   void ObserveDbWrite(double seconds) { db_write_duration_->Observe(seconds); }
   void CountDbWriteError() { db_write_errors_->Increment(); }
+  // Keys and values handed to RocksDB in successful write batches.
+  void CountDbWriteBytes(double bytes) { db_write_bytes_->Increment(bytes); }
+  double db_write_bytes() const { return db_write_bytes_->Value(); }
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
@@ -60,6 +63,7 @@ class ServerMetrics {
   prometheus::Family<prometheus::Histogram>* rpc_duration_;
   prometheus::Histogram* db_write_duration_;
   prometheus::Counter* db_write_errors_;
+  prometheus::Counter* db_write_bytes_;
 };
 
 }  // namespace topos::server

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/status_macros.h"
 #include "server/field_status.h"
 
 namespace topos::server {
@@ -86,20 +87,9 @@ void NavigateReactor::OnReadDone(bool ok) {
     } else if (end_status_.has_value()) {
       // Ending already; drop what arrives.
     } else {
-      if (!first_message_seen_) {
-        first_message_seen_ = true;
-        const std::string& robot = read_buffer_.open().robot_id();
-        if (!env_->slots.AcquireRobot(robot)) {
-          EndLocked(
-              grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                           absl::StrCat("robot already has ", env_->limits.max_streams_per_robot,
-                                        " Navigate streams open")),
-              &actions);
-          Run(std::move(actions));
-          return;
-        }
-        robot_slot_ = robot;
-      }
+      // The robot's stream slot is claimed by the worker once the header is
+      // validated (OpenSession), never here on unchecked input.
+      first_message_seen_ = true;
       inbox_.push_back(std::move(read_buffer_));
       read_buffer_.Clear();
       env_->metrics->stream_queue_depth().Increment();
@@ -159,6 +149,35 @@ void NavigateReactor::OnDone() {
   delete this;
 }
 
+absl::Status NavigateReactor::OpenSession(const topos::v1::OpenSession& open,
+                                          std::vector<topos::v1::NavigateEvent>* events) {
+  // Validate first, claim the robot's slot after: a bad header must neither
+  // take one of the robot's slots nor key a slot by an unchecked id.
+  TOPOS_RETURN_IF_ERROR(ValidateOpenSession(open));
+  TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(open.map(), "open.map"));
+  TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(map_id));
+  if (!env_->slots.AcquireRobot(open.robot_id())) {
+    return absl::ResourceExhaustedError(absl::StrCat("robot ", open.robot_id(), " already has ",
+                                                     env_->limits.max_streams_per_robot,
+                                                     " Navigate streams open"));
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    robot_slot_ = open.robot_id();
+  }
+  absl::StatusOr<std::unique_ptr<NavigationSession>> session = NavigationSession::Open(
+      std::move(runtime), open, env_->limits.session, env_->metrics);
+  if (!session.ok()) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    env_->slots.ReleaseRobot(robot_slot_);
+    robot_slot_.clear();
+    return session.status();
+  }
+  session_ = *std::move(session);
+  events->push_back(session_->OpenedEvent());
+  return absl::OkStatus();
+}
+
 absl::Status NavigateReactor::Handle(const topos::v1::NavigateRequest& request,
                                      std::vector<topos::v1::NavigateEvent>* events) {
   if (request.has_open()) {
@@ -171,16 +190,7 @@ absl::Status NavigateReactor::Handle(const topos::v1::NavigateRequest& request,
       events->push_back(std::move(event));
       return absl::OkStatus();
     }
-    absl::StatusOr<std::string> map_id = ParseMapName(request.open().map(), "open.map");
-    if (!map_id.ok()) return map_id.status();
-    absl::StatusOr<std::shared_ptr<MapRuntime>> runtime = env_->registry->Get(*map_id);
-    if (!runtime.ok()) return runtime.status();
-    absl::StatusOr<std::unique_ptr<NavigationSession>> session = NavigationSession::Open(
-        *std::move(runtime), request.open(), env_->limits.session, env_->metrics);
-    if (!session.ok()) return session.status();
-    session_ = *std::move(session);
-    events->push_back(session_->OpenedEvent());
-    return absl::OkStatus();
+    return OpenSession(request.open(), events);
   }
   if (session_ == nullptr) {
     return absl::FailedPreconditionError("no session is open");  // unreachable: checked on read

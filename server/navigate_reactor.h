@@ -59,6 +59,10 @@ class NavigateReactor final
 
   // The worker task: drains the queue, one request at a time.
   void Work();
+  // The first message: validates it, claims the robot's stream slot, opens
+  // (or resumes) the session.
+  absl::Status OpenSession(const topos::v1::OpenSession& open,
+                           std::vector<topos::v1::NavigateEvent>* events);
   // Handles one request on the worker; a non-OK status ends the stream.
   absl::Status Handle(const topos::v1::NavigateRequest& request,
                       std::vector<topos::v1::NavigateEvent>* events);
@@ -82,7 +86,9 @@ class NavigateReactor final
   std::deque<topos::v1::NavigateRequest> inbox_;  // guarded by mutex_
   std::deque<topos::v1::NavigateEvent> outbox_;   // guarded by mutex_
   std::optional<grpc::Status> end_status_;        // guarded by mutex_
-  std::string robot_slot_;                        // guarded by mutex_; "" = none
+  // The robot whose stream slot this stream holds; "" = none. Set by the
+  // worker after the header is validated.
+  std::string robot_slot_;  // guarded by mutex_
 
   // Worker-only state (one task at a time).
   std::unique_ptr<NavigationSession> session_;

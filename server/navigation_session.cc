@@ -64,14 +64,27 @@ bool IsValidRobotId(const std::string& robot_id) {
   return true;
 }
 
-absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationSession::Open(
-    std::shared_ptr<MapRuntime> runtime, const topos::v1::OpenSession& open,
-    const SessionOptions& options, ServerMetrics* metrics) {
+absl::Status ValidateOpenSession(const topos::v1::OpenSession& open) {
   if (!IsValidRobotId(open.robot_id())) {
     return InvalidField("open.robot_id", "must match [A-Za-z0-9._-]{1,64}");
   }
+  const std::string& token = open.resume_token();
+  if (!token.empty()) {
+    const size_t dot = token.find('.');
+    if (dot == std::string::npos || dot == 0 || token.size() > 128) {
+      return InvalidField("open.resume_token", "is not a token this server issued");
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationSession::Open(
+    std::shared_ptr<MapRuntime> runtime, const topos::v1::OpenSession& open,
+    const SessionOptions& options, ServerMetrics* metrics) {
+  TOPOS_RETURN_IF_ERROR(ValidateOpenSession(open));
   topos::v1::SessionRecord record;
   std::optional<PlaceDetector> detector;
+  std::optional<SessionFrames> frames;
   const bool resumed = !open.resume_token().empty();
   if (!resumed) {
     record.set_session_id(RandomHex(8));
@@ -80,13 +93,10 @@ absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationSession::Open(
     TOPOS_ASSIGN_OR_RETURN(PlaceDetector fresh,
                            PlaceDetector::Create(runtime->settings().detector));
     detector.emplace(std::move(fresh));
+    frames.emplace(record.session_id());
   } else {
     const std::string& token = open.resume_token();
-    const size_t dot = token.find('.');
-    if (dot == std::string::npos || dot == 0 || token.size() > 128) {
-      return InvalidField("open.resume_token", "is not a token this server issued");
-    }
-    const std::string session_id = token.substr(0, dot);
+    const std::string session_id = token.substr(0, token.find('.'));
     // Attach before loading: the session's previous stream stores its final
     // state before it detaches, so once attached, the stored state is the
     // last one. Loading first could pick up an older state while that
@@ -108,6 +118,10 @@ absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationSession::Open(
       return absl::DataLossError(
           absl::StrCat("stored detector state of session ", session_id, " does not parse"));
     }
+    frames.emplace(session_id);
+    TOPOS_ASSIGN_OR_RETURN(std::vector<storage::StoredRecord> frame_records,
+                           runtime->LoadSessionRecords(SessionFramePrefix(session_id)));
+    TOPOS_RETURN_IF_ERROR(frames->Join(frame_records, &state));
     absl::StatusOr<PlaceDetector> restored =
         PlaceDetector::FromProto(runtime->settings().detector, state);
     if (!restored.ok()) {
@@ -119,17 +133,25 @@ absl::StatusOr<std::unique_ptr<NavigationSession>> NavigationSession::Open(
     std::move(detach_on_error).Cancel();
   }
   if (!resumed) TOPOS_RETURN_IF_ERROR(runtime->AttachSession(record.session_id()));
-  return std::unique_ptr<NavigationSession>(new NavigationSession(
-      std::move(runtime), std::move(record), *std::move(detector), resumed, options, metrics));
+  // From here the session is attached; the destructor detaches it.
+  std::unique_ptr<NavigationSession> session(
+      new NavigationSession(std::move(runtime), std::move(record), *std::move(detector),
+                            *std::move(frames), resumed, options, metrics));
+  // Durable before the SessionOpened event (and its token) can be sent: a
+  // crash right after the client got the token must not leave a token the
+  // server does not know.
+  if (!resumed) TOPOS_RETURN_IF_ERROR(session->Store(/*sync=*/true));
+  return session;
 }
 
 NavigationSession::NavigationSession(std::shared_ptr<MapRuntime> runtime,
                                      topos::v1::SessionRecord record, PlaceDetector detector,
-                                     bool resumed, const SessionOptions& options,
-                                     ServerMetrics* metrics)
+                                     SessionFrames frames, bool resumed,
+                                     const SessionOptions& options, ServerMetrics* metrics)
     : runtime_(std::move(runtime)),
       record_(std::move(record)),
       detector_(std::move(detector)),
+      frames_(std::move(frames)),
       resumed_(resumed),
       options_(options),
       metrics_(metrics) {}
@@ -218,19 +240,34 @@ absl::StatusOr<FrameFeatures> DescribeFrame(const topos::v1::Frame& frame,
   return features;
 }
 
-topos::v1::SessionRecord NavigationSession::SnapshotRecord() const {
-  topos::v1::SessionRecord record = record_;
-  record.set_detector_state(detector_.ToProto().SerializeAsString());
-  *record.mutable_update_time() = TimeUtil::GetCurrentTime();
-  return record;
+SessionWrite NavigationSession::SnapshotWrite() {
+  SessionWrite write;
+  write.record = record_;
+  topos::v1::PlaceDetectorState state = detector_.ToProto();
+  frames_.Split(&state, &write.frame_writes);
+  write.record.set_detector_state(state.SerializeAsString());
+  *write.record.mutable_update_time() = TimeUtil::GetCurrentTime();
+  return write;
+}
+
+absl::Status NavigationSession::Store(bool sync) {
+  TOPOS_RETURN_IF_ERROR(runtime_->CommitSession(SnapshotWrite(), unsaved_frames_, sync));
+  frames_.Commit();
+  unsaved_frames_ = 0;
+  return absl::OkStatus();
 }
 
 absl::Status NavigationSession::Checkpoint(bool sync,
                                            std::vector<topos::v1::NavigateEvent>* events) {
-  TOPOS_RETURN_IF_ERROR(runtime_->CommitSession(SnapshotRecord(), unsaved_frames_, sync));
-  unsaved_frames_ = 0;
+  TOPOS_RETURN_IF_ERROR(Store(sync));
   AddAcknowledgement(events);
   return absl::OkStatus();
+}
+
+void NavigationSession::AddFrameEvent(topos::v1::NavigateEvent event,
+                                      std::vector<topos::v1::NavigateEvent>* events) const {
+  if (runtime_->has_frame_watchers()) runtime_->PublishFrameEvent(event);
+  events->push_back(std::move(event));
 }
 
 absl::Status NavigationSession::CommitPlace(const DetectedPlace& place,
@@ -249,7 +286,8 @@ absl::Status NavigationSession::CommitPlace(const DetectedPlace& place,
   }
   TOPOS_ASSIGN_OR_RETURN(
       CommittedDecision committed,
-      runtime_->ObserveAndCommit(place, record_.robot_id(), SnapshotRecord(), unsaved_frames_));
+      runtime_->ObserveAndCommit(place, record_.robot_id(), SnapshotWrite(), unsaved_frames_));
+  frames_.Commit();
   unsaved_frames_ = 0;
   runtime_->Publish(detected);
   runtime_->Publish(committed.event);
@@ -270,7 +308,7 @@ absl::Status NavigationSession::ProcessFrame(const topos::v1::Frame& frame,
     error->set_code(static_cast<int>(status.code()));
     error->set_message(std::string(status.message()));
     error->set_field(FieldOf(status));
-    events->push_back(std::move(event));
+    AddFrameEvent(std::move(event), events);
     metrics_->CountFrame("error");
   };
   auto frame_result = [&](topos::v1::FrameStatus status, const FrameResult* result) {
@@ -286,7 +324,7 @@ absl::Status NavigationSession::ProcessFrame(const topos::v1::Frame& frame,
         TimeUtil::NanosecondsToDuration(std::chrono::duration_cast<std::chrono::nanoseconds>(
                                             std::chrono::steady_clock::now() - start)
                                             .count());
-    events->push_back(std::move(event));
+    AddFrameEvent(std::move(event), events);
   };
 
   if (frame.sequence_number() == 0) {

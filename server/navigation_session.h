@@ -4,9 +4,14 @@
 // Frames go through decode -> descriptor -> detector; a place the detector
 // closes goes to MapRuntime::ObserveAndCommit together with this session's
 // state, so a learned place and the detector state that produced it are
-// stored in one batch. Between places the session state is checkpointed
+// stored in one batch. A new session is stored (synced) before its
+// SessionOpened event exists, so a client never holds a resume token the
+// server could forget. Between places the session state is checkpointed
 // every `checkpoint_interval` frames and when the stream ends; an
-// Acknowledgement event follows each durable write. After a dropped
+// Acknowledgement event follows each durable write. The detector's frames
+// are stored once each (server/session_frames.h), so a checkpoint costs
+// what changed, not the whole open place. Each FrameResult and FrameError
+// is also published to the map's watchers that asked for them. After a dropped
 // connection or a crash the session resumes from its last stored state: the
 // client resends frames above last_processed_sequence_number, and frames at
 // or below it are skipped as duplicates, so none is counted twice.
@@ -26,6 +31,7 @@
 #include "server/image_decoder.h"
 #include "server/map_runtime.h"
 #include "server/metrics.h"
+#include "server/session_frames.h"
 #include "topos/v1/navigate.pb.h"
 #include "topos/v1/session.pb.h"
 
@@ -38,11 +44,13 @@ struct SessionOptions {
 
 class NavigationSession {
  public:
-  // Opens a new session (empty resume_token) or resumes one.
-  // INVALID_ARGUMENT for a bad robot id or malformed token; NOT_FOUND for an
-  // unknown session; PERMISSION_DENIED when the token's secret or robot do
-  // not match; ABORTED while the session is attached to another stream;
-  // DATA_LOSS for a corrupt stored session.
+  // Opens a new session (empty resume_token; stored before this returns)
+  // or resumes one. INVALID_ARGUMENT for a bad robot id or malformed token
+  // (see ValidateOpenSession); NOT_FOUND for an unknown session;
+  // PERMISSION_DENIED when the token's secret or robot do not match; ABORTED
+  // while the session is attached to another stream; DATA_LOSS for a
+  // corrupt stored session; the store's error when the new session cannot
+  // be stored.
   static absl::StatusOr<std::unique_ptr<NavigationSession>> Open(
       std::shared_ptr<MapRuntime> runtime, const topos::v1::OpenSession& open,
       const SessionOptions& options, ServerMetrics* metrics);
@@ -72,21 +80,28 @@ class NavigationSession {
 
  private:
   NavigationSession(std::shared_ptr<MapRuntime> runtime, topos::v1::SessionRecord record,
-                    PlaceDetector detector, bool resumed, const SessionOptions& options,
-                    ServerMetrics* metrics);
+                    PlaceDetector detector, SessionFrames frames, bool resumed,
+                    const SessionOptions& options, ServerMetrics* metrics);
 
   // Handles a place the detector closed (events + durable commit).
   absl::Status CommitPlace(const DetectedPlace& place,
                            std::vector<topos::v1::NavigateEvent>* events);
-  // Stores the session state now.
+  // Stores the session state now (Store), then acknowledges it.
   absl::Status Checkpoint(bool sync, std::vector<topos::v1::NavigateEvent>* events);
-  topos::v1::SessionRecord SnapshotRecord() const;
+  absl::Status Store(bool sync);
+  // The session state to write: the record and the frame records that
+  // changed since the last write (frames_.Commit() once it is durable).
+  SessionWrite SnapshotWrite();
+  // Appends a per-frame event and publishes it to frame watchers.
+  void AddFrameEvent(topos::v1::NavigateEvent event,
+                     std::vector<topos::v1::NavigateEvent>* events) const;
   topos::v1::NavigateEvent NewEvent() const;
   void AddAcknowledgement(std::vector<topos::v1::NavigateEvent>* events) const;
 
   std::shared_ptr<MapRuntime> runtime_;
   topos::v1::SessionRecord record_;
   PlaceDetector detector_;
+  SessionFrames frames_;
   const bool resumed_;
   const SessionOptions options_;
   ServerMetrics* const metrics_;
@@ -106,6 +121,11 @@ absl::StatusOr<FrameFeatures> DescribeFrame(const topos::v1::Frame& frame,
 
 // True for `[A-Za-z0-9._-]{1,64}`.
 bool IsValidRobotId(const std::string& robot_id);
+
+// The checks of an OpenSession that need no storage: robot id, and the
+// shape of a resume token. INVALID_ARGUMENT naming the field. (The map name
+// is checked by ParseMapName.)
+absl::Status ValidateOpenSession(const topos::v1::OpenSession& open);
 
 }  // namespace topos::server
 

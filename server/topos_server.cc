@@ -96,6 +96,9 @@ void ToposServer::Shutdown() {
   impl_->shut_down = true;
   impl_->env->draining = true;
   impl_->server->GetHealthCheckService()->SetServingStatus(false);
+  // Watches never end by themselves: end them now rather than after the
+  // grace period, which is for robots' streams to finish their work.
+  impl_->registry->EndAllWatchers(absl::UnavailableError("the server is shutting down"));
   // In-flight streams get the grace period, then are cancelled; Shutdown
   // returns once every reactor has finished (their sessions stored by the
   // still-running worker pool).

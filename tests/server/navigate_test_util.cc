@@ -2,6 +2,8 @@
 
 #include <thread>
 
+#include "gtest/gtest.h"
+#include "prometheus/registry.h"
 
 namespace topos::testing {
 
@@ -91,6 +93,44 @@ topos::v1::OpenSession OpenFor(const std::string& map, const std::string& robot)
   open.set_map(map);
   open.set_robot_id(robot);
   return open;
+}
+
+topos::v1::Map CreateTestMap(topos::v1::Topos::Stub* stub, const std::string& id,
+                             const topos::v1::MapConfig& config) {
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  topos::v1::CreateMapRequest request;
+  request.set_map_id(id);
+  *request.mutable_map()->mutable_config() = config;
+  topos::v1::Map map;
+  const grpc::Status status = stub->CreateMap(&context, request, &map);
+  EXPECT_TRUE(status.ok()) << id << ": " << status.error_message();
+  return map;
+}
+
+SessionResult RunSessionRetryingAborted(topos::v1::Topos::Stub* stub,
+                                        const topos::v1::OpenSession& open,
+                                        const std::vector<topos::v1::Frame>& frames,
+                                        std::chrono::milliseconds timeout) {
+  const auto give_up = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    SessionResult result = RunSession(stub, open, frames);
+    if (result.status.error_code() != grpc::StatusCode::ABORTED ||
+        std::chrono::steady_clock::now() >= give_up) {
+      return result;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+double MetricValue(server::ToposServer& server, const std::string& family) {
+  for (const auto& collected : server.metrics().registry()->Collect()) {
+    if (collected.name != family) continue;
+    double sum = 0;
+    for (const auto& metric : collected.metric) sum += metric.counter.value + metric.gauge.value;
+    return sum;
+  }
+  return -1;
 }
 
 }  // namespace topos::testing

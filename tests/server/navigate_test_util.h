@@ -3,6 +3,7 @@
 #ifndef TOPOS_TESTS_SERVER_NAVIGATE_TEST_UTIL_H_
 #define TOPOS_TESTS_SERVER_NAVIGATE_TEST_UTIL_H_
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -46,6 +47,25 @@ SessionResult RunRequests(topos::v1::Topos::Stub* stub,
                           const std::vector<topos::v1::NavigateRequest>& requests);
 
 topos::v1::OpenSession OpenFor(const std::string& map, const std::string& robot);
+
+// Creates map `id` with `config`; fails the test (and returns an empty Map)
+// on error.
+topos::v1::Map CreateTestMap(topos::v1::Topos::Stub* stub, const std::string& id,
+                             const topos::v1::MapConfig& config = {});
+
+// RunSession, retried while it fails with ABORTED ("the session is attached
+// to another stream": a previous stream of the session is still storing its
+// state), until `timeout`. The retry is bounded by time, not by attempts, so
+// a loaded machine (a slow fsync in the old stream's clean-up) does not turn
+// into a failure; any other outcome is returned at once.
+SessionResult RunSessionRetryingAborted(topos::v1::Topos::Stub* stub,
+                                        const topos::v1::OpenSession& open,
+                                        const std::vector<topos::v1::Frame>& frames,
+                                        std::chrono::milliseconds timeout);
+
+// Sum of a counter or gauge family's values in `server`'s registry; -1 when
+// the family does not exist.
+double MetricValue(server::ToposServer& server, const std::string& family);
 
 }  // namespace topos::testing
 

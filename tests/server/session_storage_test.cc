@@ -1,0 +1,62 @@
+// What the server writes to RocksDB per frame and per learn, measured with
+// topos_db_write_bytes_total over real loopback gRPC and a real RocksDB.
+#include <cstdio>
+
+#include "gtest/gtest.h"
+#include "server/topos_server.h"
+#include "tests/server/navigate_test_util.h"
+#include "tests/support/test_data.h"
+
+namespace topos::testing {
+namespace {
+
+using topos::v1::NavigateEvent;
+
+class SessionStorageTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // checkpoint_interval = 4 (LoopbackOptions): a checkpoint every 4 frames,
+    // so a checkpoint that grows with the open place shows up quickly.
+    auto server = server::ToposServer::Start(LoopbackOptions((dir_.path() / "db").string()));
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+    stub_ = Connect(server_->port());
+  }
+
+  // Bytes written while one robot walks one place of `frames` coherent
+  // frames (closed at the half-close, so it is learned), per frame.
+  double BytesPerFrameOfOnePlace(const std::string& map_id, int frames) {
+    const topos::v1::Map map = CreateTestMap(stub_.get(), map_id);
+    const double before = MetricValue(*server_, "topos_db_write_bytes_total");
+    SessionResult result = RunSession(stub_.get(), OpenFor(map.name(), "robot-" + map_id),
+                                      SyntheticRun({0}, frames, 0, map.descriptor_fingerprint()));
+    EXPECT_TRUE(result.status.ok()) << result.status.error_message();
+    EXPECT_EQ(result.Count(NavigateEvent::kPlaceLearned), 1);
+    const double bytes = MetricValue(*server_, "topos_db_write_bytes_total") - before;
+    std::printf("one place of %d frames: %.0f bytes written, %.0f bytes per frame\n", frames,
+                bytes, bytes / frames);
+    return bytes / frames;
+  }
+
+  ScratchDir dir_;
+  std::unique_ptr<server::ToposServer> server_;
+  std::unique_ptr<topos::v1::Topos::Stub> stub_;
+};
+
+// A checkpoint stores each held frame once, not the whole open place again:
+// the bytes per frame of a 240-frame place are about those of a 40-frame
+// place. (Serialising the detector with every frame of the open place on
+// each checkpoint made them grow linearly: 4 frames per checkpoint and
+// ~2.4 KB per frame gave ~60 KB per frame at 200 frames.)
+TEST_F(SessionStorageTest, BytesPerFrameDoNotGrowWithTheOpenPlace) {
+  const double short_place = BytesPerFrameOfOnePlace("short", 40);
+  const double long_place = BytesPerFrameOfOnePlace("long", 240);
+  // A descriptor is 600 floats (2.4 KB): it is written once with the
+  // session and once with the learned place, plus small per-frame records.
+  EXPECT_LT(long_place, 8000.0);
+  EXPECT_LT(long_place, 1.5 * short_place)
+      << "bytes per frame grow with the length of the open place";
+}
+
+}  // namespace
+}  // namespace topos::testing
