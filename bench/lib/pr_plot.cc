@@ -44,11 +44,14 @@ cv::Point PlotPixel(const PrPlotOptions& o, double recall, double precision) {
 }
 
 cv::Scalar CurveColour(int index) {
+  // Tableau-10 followed by ten darker / more saturated tones (BGR).
   static const cv::Scalar kPalette[] = {
-      {180, 119, 31}, {14, 127, 255}, {44, 160, 44},  {40, 39, 214},  {189, 103, 148},
-      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23},
-      {0, 0, 128},    {128, 0, 0}};
-  return kPalette[index % 12];
+      {180, 119, 31}, {14, 127, 255}, {44, 160, 44},  {40, 39, 214},   {189, 103, 148},
+      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188},  {207, 190, 23},
+      {128, 0, 0},    {0, 0, 128},    {0, 100, 0},    {128, 0, 128},   {0, 128, 128},
+      {0, 69, 255},   {255, 0, 255},  {50, 50, 50},   {0, 215, 255},   {255, 144, 30}};
+  constexpr int kColours = sizeof(kPalette) / sizeof(kPalette[0]);
+  return kPalette[index % kColours];
 }
 
 absl::StatusOr<cv::Mat> DrawPrecisionRecallPlot(const std::vector<PrCurve>& curves,
@@ -63,7 +66,15 @@ absl::StatusOr<cv::Mat> DrawPrecisionRecallPlot(const std::vector<PrCurve>& curv
       }
     }
   }
-  cv::Mat image(o.height, o.width, CV_8UC3, cv::Scalar(255, 255, 255));
+  // The legend sits right of the plot area, in extra width, so it hides no
+  // curve.
+  int legend_width = 0;
+  for (const PrCurve& c : curves) {
+    int baseline = 0;
+    legend_width = std::max(legend_width, cv::getTextSize(c.label, kFont, 0.45, 1, &baseline).width);
+  }
+  const int legend_box = curves.empty() ? 0 : legend_width + 50;
+  cv::Mat image(o.height, o.width + legend_box, CV_8UC3, cv::Scalar(255, 255, 255));
   // Grid and tick labels every 0.2.
   for (int i = 0; i <= 5; ++i) {
     const double v = 0.2 * i;
@@ -87,14 +98,8 @@ absl::StatusOr<cv::Mat> DrawPrecisionRecallPlot(const std::vector<PrCurve>& curv
     cv::polylines(image, line, /*isClosed=*/false, CurveColour(static_cast<int>(c)), 2,
                   cv::LINE_AA);
   }
-  // Legend, top right inside the plot area, on white.
-  int legend_width = 0;
-  for (const PrCurve& c : curves) {
-    int baseline = 0;
-    legend_width = std::max(legend_width, cv::getTextSize(c.label, kFont, 0.45, 1, &baseline).width);
-  }
   if (!curves.empty()) {
-    const int row = 18, x1 = o.width - o.right - 8, x0 = x1 - legend_width - 40;
+    const int row = 18, x0 = o.width - o.right + 10, x1 = x0 + legend_width + 40;
     const int y0 = o.top + 8, y1 = y0 + row * static_cast<int>(curves.size()) + 6;
     cv::rectangle(image, {x0, y0}, {x1, y1}, cv::Scalar(255, 255, 255), cv::FILLED);
     cv::rectangle(image, {x0, y0}, {x1, y1}, kBlack, 1);

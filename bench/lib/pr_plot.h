@@ -1,6 +1,7 @@
 // Precision-recall plots drawn with OpenCV (no plotting library): one image
 // with axes (recall 0..1 across, precision 0..1 up), tick labels every 0.2,
-// a light grid, a title, one coloured polyline per curve and a legend.
+// a light grid, a title, one coloured polyline per curve and a legend to the
+// right of the plot area (the image is widened by the legend's width).
 //
 // A curve is drawn from recall 0 at its first point's precision (the same
 // start the AUC-PR of retrieval_metrics.h takes) through every point in
@@ -37,10 +38,11 @@ struct PrPlotOptions {
 // The plot area's pixel for (recall, precision), both clamped to [0, 1].
 cv::Point PlotPixel(const PrPlotOptions& options, double recall, double precision);
 
-// The colour (BGR) of curve `index`; a fixed palette, repeated after 12.
+// The colour (BGR) of curve `index`; a fixed palette, repeated after 20.
 cv::Scalar CurveColour(int index);
 
-// Draws `curves` (may be empty: axes only) as CV_8UC3 on white.
+// Draws `curves` (may be empty: axes only) as CV_8UC3 on white, options.height
+// rows and options.width columns plus the legend's width.
 // INVALID_ARGUMENT for bad options or a point with a non-finite precision
 // or recall.
 absl::StatusOr<cv::Mat> DrawPrecisionRecallPlot(const std::vector<PrCurve>& curves,

@@ -307,7 +307,7 @@ TEST(EvaluationHarnessTest, TablesOnShortSyntheticSequence) {
             "false,precision,recall,map places");
   EXPECT_EQ(first, "adaptive_gamma,yes,1.00,all revisits,3,3,3,1,2,0.333,0.333,3");
   const cv::Mat plot = cv::imread((std::filesystem::path(out) / "pr_revisit.png").string());
-  EXPECT_EQ(plot.cols, PrPlotOptions().width);
+  EXPECT_GT(plot.cols, PrPlotOptions().width);  // plus the legend
   EXPECT_EQ(plot.rows, PrPlotOptions().height);
 }
 
@@ -336,6 +336,7 @@ TEST(PrPlotTest, DrawsTheCurveOfATinyDistanceMatrix) {
   auto plot = DrawPrecisionRecallPlot({{"tiny", m->pr_curve}}, "tiny", options);
   ASSERT_TRUE(plot.ok()) << plot.status();
   ASSERT_EQ(plot->type(), CV_8UC3);
+  EXPECT_EQ(plot->rows, options.height);
   const cv::Scalar colour = CurveColour(0);
   // On the curve: the top run and the drop at recall 2/3.
   EXPECT_LT(ColourDistance(plot->at<cv::Vec3b>(PlotPixel(options, 0.5, 1.0)), colour), 90);
