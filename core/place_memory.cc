@@ -751,10 +751,8 @@ size_t PlaceMemory::MemoryBytes() const {
     bytes += sizeof(n) + n.mean.capacity() * sizeof(float) +
              n.sample.capacity() * sizeof(FrameRef) + svm_bytes(n.model);
   }
-  // Tree: anchors plus SLINK arrays and leader lists.
-  bytes += static_cast<size_t>(tree_.leaf_count()) *
-           (options_.descriptor_length * sizeof(float) + sizeof(int) * 2 + sizeof(double) +
-            sizeof(std::vector<int>));
+  // Tree: anchors and their sketches, SLINK arrays and leader lists.
+  bytes += tree_.MemoryBytes();
   return bytes;
 }
 

@@ -12,7 +12,7 @@
 
 namespace topos {
 
-PlaceTree::PlaceTree(int dimension) : dimension_(dimension) {
+PlaceTree::PlaceTree(int dimension) : dimension_(dimension), anchors_(std::max(dimension, 1)) {
   if (dimension <= 0) {
     std::fprintf(stderr, "PlaceTree: dimension %d must be > 0\n", dimension);
     std::abort();
@@ -25,11 +25,6 @@ bool PlaceTree::Before(int a, int b) const {
   return ha < hb || (ha == hb && a < b);
 }
 
-std::span<const float> PlaceTree::anchor(int leaf) const {
-  return std::span<const float>(anchors_).subspan(static_cast<size_t>(leaf) * dimension_,
-                                                  dimension_);
-}
-
 std::vector<int> PlaceTree::AddLeaf(std::span<const float> anchor) {
   if (static_cast<int>(anchor.size()) != dimension_) {
     std::fprintf(stderr, "PlaceTree::AddLeaf: anchor has %zu values, want %d\n", anchor.size(),
@@ -37,16 +32,11 @@ std::vector<int> PlaceTree::AddLeaf(std::span<const float> anchor) {
     std::abort();
   }
   const int n = leaf_count();
-  std::vector<double> distances(n);
-  if (n > 0) {
-    const Eigen::Map<const Eigen::MatrixXf> leaves(anchors_.data(), dimension_, n);
-    const Eigen::Map<const Eigen::VectorXf> x(anchor.data(), dimension_);
-    const Eigen::RowVectorXf squared = (leaves.colwise() - x).colwise().squaredNorm();
-    for (int i = 0; i < n; ++i) distances[i] = std::sqrt(static_cast<double>(squared[i]));
-  }
+  std::vector<double> distances;
+  anchors_.SlinkDistanceRow(anchor, slink_.max_finite_height(), &distances);
   const std::vector<int> old_pointer = slink_.pointer();
   slink_.Insert(distances);
-  anchors_.insert(anchors_.end(), anchor.begin(), anchor.end());
+  anchors_.Add(anchor);
   led_by_.emplace_back();
 
   std::vector<int> changed;
@@ -64,6 +54,13 @@ std::vector<int> PlaceTree::AddLeaf(std::span<const float> anchor) {
   std::sort(changed.begin(), changed.end(), [this](int a, int b) { return Before(a, b); });
   led_by_[n] = changed;
   return changed;
+}
+
+size_t PlaceTree::MemoryBytes() const {
+  size_t bytes = anchors_.MemoryBytes() + slink_.pointer().capacity() * sizeof(int) +
+                 slink_.height().capacity() * sizeof(double);
+  for (const std::vector<int>& list : led_by_) bytes += sizeof(list) + list.capacity() * sizeof(int);
+  return bytes;
 }
 
 TreeNode PlaceTree::root() const {
@@ -145,7 +142,9 @@ absl::StatusOr<PlaceTree> PlaceTree::FromArrays(int dimension, std::vector<float
   if (!slink.ok()) return slink.status();
   PlaceTree tree(dimension);
   tree.slink_ = *std::move(slink);
-  tree.anchors_ = std::move(anchors);
+  for (size_t leaf = 0; leaf < tree.slink_.pointer().size(); ++leaf) {
+    tree.anchors_.Add(std::span<const float>(anchors).subspan(leaf * dimension, dimension));
+  }
   tree.RebuildLeaderLists();
   return tree;
 }

@@ -18,9 +18,12 @@
 // (SLINK cannot move a point); the place memory refreshes node *means* and
 // models along the grown leaf's path instead.
 //
-// Costs: AddLeaf is O(n·d) (distances) + O(n) (SLINK) + O(depth log) for the
-// per-leader lists; navigation (Children, Parent) is O(log) per step.
-// Memory: d floats per leaf plus O(1) ints/doubles per node.
+// Costs: AddLeaf is O(n) (SLINK, and the distance row's lower-bound scan of
+// 48 floats per leaf, core/leaf_anchors.h) + O(d) per leaf whose exact
+// distance can change the hierarchy + O(depth log) for the per-leader lists;
+// navigation (Children, Parent) is O(log) per step. The hierarchy is exactly
+// the one exhaustive distances give (bit-identical heights).
+// Memory: d + 48 floats per leaf plus O(1) ints/doubles per node.
 //
 // A plain value type; not synchronised (readers may share a const instance).
 #ifndef TOPOS_CORE_PLACE_TREE_H_
@@ -32,6 +35,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/leaf_anchors.h"
 #include "core/slink.h"
 
 namespace topos {
@@ -77,7 +81,9 @@ class PlaceTree {
   double height(int key) const { return slink_.height()[key]; }
   int pointer(int key) const { return slink_.pointer()[key]; }
   const SlinkHierarchy& slink() const { return slink_; }
-  std::span<const float> anchor(int leaf) const;
+  std::span<const float> anchor(int leaf) const { return anchors_.anchor(leaf); }
+  // Bytes held by the anchors, their sketches and the SLINK arrays.
+  size_t MemoryBytes() const;
 
   // Rebuilds a tree from saved state: `anchors` holds leaf_count * dimension
   // values, leaf-major. INVALID_ARGUMENT for inconsistent arrays (see
@@ -94,7 +100,7 @@ class PlaceTree {
 
   int dimension_;
   SlinkHierarchy slink_;
-  std::vector<float> anchors_;  // leaf-major, dimension_ per leaf
+  LeafAnchors anchors_;
   // led_by_[p]: the internal keys k with π(k) = p, sorted by Before().
   std::vector<std::vector<int>> led_by_;
 };

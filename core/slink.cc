@@ -58,9 +58,12 @@ void SlinkHierarchy::Insert(std::span<const double> distances) {
       m[p] = std::min(m[p], m[i]);
     }
   }
+  double max_finite = 0.0;
   for (int i = 0; i < n; ++i) {
     if (height_[i] >= height_[pointer_[i]]) pointer_[i] = n;
+    max_finite = std::max(max_finite, height_[i]);
   }
+  max_finite_height_ = max_finite;
 }
 
 std::vector<SlinkHierarchy::Merge> SlinkHierarchy::Dendrogram() const {
@@ -138,6 +141,9 @@ absl::StatusOr<SlinkHierarchy> SlinkHierarchy::FromArrays(std::vector<int> point
     }
   }
   SlinkHierarchy hierarchy;
+  for (int i = 0; i + 1 < n; ++i) {
+    hierarchy.max_finite_height_ = std::max(hierarchy.max_finite_height_, height[i]);
+  }
   hierarchy.pointer_ = std::move(pointer);
   hierarchy.height_ = std::move(height);
   return hierarchy;

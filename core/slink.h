@@ -44,6 +44,9 @@ class SlinkHierarchy {
   int size() const { return static_cast<int>(pointer_.size()); }
   const std::vector<int>& pointer() const { return pointer_; }
   const std::vector<double>& height() const { return height_; }
+  // The largest finite λ, i.e. the height at which all points form one
+  // cluster (0 with fewer than two points). Maintained by Insert, O(1).
+  double max_finite_height() const { return max_finite_height_; }
 
   // One agglomeration step. Cluster ids: 0..n-1 are the leaves, n+k is the
   // cluster created by the k-th merge. `left` is the cluster containing the
@@ -74,6 +77,7 @@ class SlinkHierarchy {
  private:
   std::vector<int> pointer_;
   std::vector<double> height_;
+  double max_finite_height_ = 0.0;
 };
 
 }  // namespace topos

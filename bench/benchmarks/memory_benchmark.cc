@@ -20,7 +20,9 @@
 // Each benchmark iteration runs a batch of operations (50 recognitions or 20
 // learns), each timed here, so the percentiles have samples even when a
 // 100000-place iteration takes most of --benchmark_min_time.
-// Counters: p50_ms / p99_ms over those per-operation timings,
+// Counters: p50_ms / p99_ms over those per-operation timings; for BM_Learn
+// also changed_nodes (tree nodes whose SLINK entry changed, i.e. the new
+// leaf's ancestors, refreshed per learn) and trainings (SVMs trained per learn);
 // bytes_per_place = PlaceMemory::MemoryBytes() / N, build_s = fixture build
 // time. BM_Learn learns into a copy of the fixture (the shared 100000 fixture
 // itself at N = 100000, growing it by at most 0.05%).
@@ -296,6 +298,8 @@ void BM_Learn(benchmark::State& state) {
   SyntheticMap fresh(64);
   std::vector<double> ms;
   int next = 0;
+  int64_t path_nodes = 0;
+  const int64_t trainings_before = memory.training_count();
   for (auto _ : state) {
     for (int op = 0; op < kLearnBatch; ++op) {
       state.PauseTiming();
@@ -311,10 +315,15 @@ void BM_Learn(benchmark::State& state) {
         state.SkipWithError(std::string(d.status().message()).c_str());
         return;
       }
+      path_nodes += static_cast<int64_t>(d->changed_nodes.size());
       benchmark::DoNotOptimize(d);
     }
   }
   state.SetItemsProcessed(static_cast<int64_t>(ms.size()));
+  const double learns = static_cast<double>(ms.size());
+  state.counters["changed_nodes"] = static_cast<double>(path_nodes) / learns;
+  state.counters["trainings"] =
+      static_cast<double>(memory.training_count() - trainings_before) / learns;
   ReportPercentiles(state, std::move(ms));
   state.counters["bytes_per_place"] = static_cast<double>(memory.MemoryBytes()) / memory.size();
 }
