@@ -1,5 +1,6 @@
 #include "server/map_stream_reactors.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -238,9 +239,12 @@ void ExportMapReactor::Prepare(std::string map_name) {
     *header.mutable_header()->mutable_map() = archive.map();
     header.mutable_header()->set_format_version(1);
     chunks.push_back(std::move(header));
-    for (size_t offset = 0; offset < bytes.size(); offset += kChunkBytes) {
+    // A 1 MiB chunk plus its framing would not fit a 1 MiB message limit.
+    const size_t limit = static_cast<size_t>(std::max(env_->limits.max_message_bytes, 2048));
+    const size_t chunk_bytes = std::min(kChunkBytes, limit - kChunkFramingBytes);
+    for (size_t offset = 0; offset < bytes.size(); offset += chunk_bytes) {
       topos::v1::MapArchiveChunk data;
-      data.set_data(bytes.substr(offset, kChunkBytes));
+      data.set_data(bytes.substr(offset, chunk_bytes));
       chunks.push_back(std::move(data));
     }
     topos::v1::MapArchiveChunk trailer;

@@ -65,11 +65,14 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   topos::v1::NavigateEvent write_buffer_;       // owned by the write in flight
 };
 
-// Streams a map's archive: header, data chunks of at most kChunkBytes,
+// Streams a map's archive: header, data chunks of at most kChunkBytes (and
+// small enough that a chunk message fits the server's message limit),
 // trailer with the CRC-32C of the data.
 class ExportMapReactor final : public grpc::ServerWriteReactor<topos::v1::MapArchiveChunk> {
  public:
   static constexpr size_t kChunkBytes = 1 << 20;
+  // Room left in a message for the chunk's own framing.
+  static constexpr size_t kChunkFramingBytes = 1024;
 
   ExportMapReactor(ServiceEnv* env, grpc::CallbackServerContext* context,
                    const topos::v1::ExportMapRequest* request);

@@ -41,6 +41,9 @@ struct ServiceLimits {
   int max_recognize_frames = 1000;
   // Largest archive ImportMap accepts.
   int64_t max_archive_bytes = int64_t{1} << 30;
+  // The gRPC message size limit (ServerOptions::max_message_bytes, set by
+  // ToposServer): ExportMap's data chunks stay below it.
+  int max_message_bytes = 16 << 20;
   SessionOptions session;
 };
 

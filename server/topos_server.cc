@@ -48,8 +48,10 @@ absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOpti
   impl->metrics = std::make_unique<ServerMetrics>(std::string(topos::Version()));
   impl->pool = std::make_unique<WorkerPool>(std::max(1, options.worker_threads));
   impl->registry = std::make_unique<MapRegistry>(impl->store.get(), impl->metrics.get());
+  ServiceLimits limits = options.limits;
+  limits.max_message_bytes = options.max_message_bytes;
   impl->env = std::make_unique<ServiceEnv>(impl->registry.get(), impl->pool.get(),
-                                           impl->metrics.get(), options.limits);
+                                           impl->metrics.get(), limits);
   impl->service = std::make_unique<ToposService>(impl->env.get());
 
   grpc::EnableDefaultHealthCheckService(true);
