@@ -7,7 +7,12 @@
 //              [--method NAME|all] [--no-subplaces] [--tau-r X] [--tau-r-sweep]
 //              [--no-tau-r-sweep] [--config thesis|default|FILE]
 //              [--baselines thumbnail,orb|none] [--retrieval-only] [--json] [--out DIR]
-//              [--descriptor-normalisation none|zscore]
+//              [--descriptor-normalisation none|zscore] [--server ADDR [--server-map ID]]
+//
+// --server ADDR replays the traversals through a running topos-server
+// instead (bench/lib/server_replay.h): place-level figures only, on a new map
+// --server-map ID (default eval-<unix time>-<pid>) configured from --config,
+// --method and --tau-r.
 //
 // Place labels: DIR/labels.csv (as topos-sim writes it) is read when it
 // exists; --labels CSV right after a --learn/--revisit gives that traversal's
@@ -30,7 +35,10 @@
 //
 // --config FILE reads a text-format topos.v1.MapConfig (unset fields take
 // the server's defaults); --method and --tau-r then override it.
+#include <unistd.h>
+
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -42,6 +50,7 @@
 #include "absl/strings/str_split.h"
 #include "bench/lib/evaluation.h"
 #include "bench/lib/evaluation_report.h"
+#include "bench/lib/server_replay.h"
 #include "core/allocator_tuning.h"
 #include "core/illumination.h"
 #include "google/protobuf/text_format.h"
@@ -57,7 +66,8 @@ constexpr char kUsage[] =
     "                  [--no-subplaces] [--tau-r X] [--tau-r-sweep] [--no-tau-r-sweep]\n"
     "                  [--config thesis|default|FILE] [--baselines thumbnail,orb|none]\n"
     "                  [--retrieval-only] [--json] [--out DIR]\n"
-    "                  [--descriptor-normalisation none|zscore]\n";
+    "                  [--descriptor-normalisation none|zscore]\n"
+    "                  [--server ADDR [--server-map ID]]\n";
 
 struct Args {
   std::vector<std::string> learn, revisit;
@@ -79,6 +89,7 @@ struct Args {
   // 1: --tau-r-sweep, 0: --no-tau-r-sweep, -1: not given.
   int tau_r_sweep = -1;
   std::string out_dir;
+  std::string server, server_map;
 };
 
 absl::Status Parse(int argc, char** argv, Args* a) {
@@ -123,6 +134,10 @@ absl::Status Parse(int argc, char** argv, Args* a) {
       labels.back() = value;
     } else if (flag == "--out") {
       a->out_dir = value;
+    } else if (flag == "--server") {
+      a->server = value;
+    } else if (flag == "--server-map") {
+      a->server_map = value;
     } else if (flag == "--gt") {
       a->gt_csv = value;
     } else if (flag == "--tolerance") {
@@ -153,6 +168,17 @@ absl::Status Parse(int argc, char** argv, Args* a) {
   if (a->revisit.empty()) return absl::InvalidArgumentError("--revisit is required");
   if (a->gt_by_index == !a->gt_csv.empty()) {
     return absl::InvalidArgumentError("give exactly one of --gt CSV and --gt-by-index");
+  }
+  if (a->server.empty() && !a->server_map.empty()) {
+    return absl::InvalidArgumentError("--server-map needs --server");
+  }
+  if (!a->server.empty()) {
+    if (a->no_subplaces || a->method == "all" || a->tau_r_sweep == 1 || a->retrieval_only ||
+        a->zscore) {
+      return absl::InvalidArgumentError(
+          "--server replays the map's own pipeline: --no-subplaces, --method all, --tau-r-sweep, "
+          "--retrieval-only and --descriptor-normalisation do not apply");
+    }
   }
   return absl::OkStatus();
 }
@@ -241,8 +267,26 @@ absl::Status Run(const Args& a) {
     return topos::bench::CorrespondenceTable::FromCsv(*text, all);
   }();
   if (!table.ok()) return table.status();
-  absl::StatusOr<topos::bench::EvaluationReport> report =
-      topos::bench::RunEvaluation(learn, revisit, *table, *config);
+  absl::StatusOr<topos::bench::EvaluationReport> report;
+  if (a.server.empty()) {
+    report = topos::bench::RunEvaluation(learn, revisit, *table, *config);
+  } else {
+    topos::bench::ServerReplayOptions server;
+    server.target = a.server;
+    server.map_id = a.server_map.empty()
+                        ? absl::StrCat("eval-", static_cast<int64_t>(std::time(nullptr)), "-",
+                                       static_cast<int64_t>(getpid()))
+                        : a.server_map;
+    // Every setting explicit, so the map runs exactly the configured pipeline
+    // (including --method / --tau-r overrides of a --config FILE).
+    server.config = topos::server::ResolvedConfig(
+        topos::server::MapSettings{config->descriptor, config->detector, config->memory});
+    server.illumination =
+        std::string(topos::IlluminationMethodName(config->descriptor.illumination.method));
+    server.tau_r = config->memory.recognition_threshold;
+    server.subplaces = true;
+    report = topos::bench::RunServerEvaluation(learn, revisit, *table, a.tolerance, server);
+  }
   if (!report.ok()) return report.status();
   if (!a.out_dir.empty()) {
     if (absl::Status s = topos::bench::WriteReportFiles(*report, a.out_dir); !s.ok()) return s;

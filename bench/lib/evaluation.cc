@@ -98,7 +98,6 @@ cv::Mat SumOfMedianScaled(const cv::Mat& a, const cv::Mat& b) {
   return scaled(a) + scaled(b);
 }
 
-
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -195,9 +194,9 @@ absl::StatusOr<std::vector<std::pair<std::string, cv::Mat>>> RetrievalMatrices(
       options.use_hue = variant.use_hue;
       options.min_harmonic_order = variant.min_order;
       options.standardize_blocks_per_frame = variant.blocks;
-      TOPOS_ASSIGN_OR_RETURN(
-          cv::Mat d, StandardizedDistances(qry.bubble, ref.bubble, options, variant.metric,
-                                           variant.per_traversal));
+      TOPOS_ASSIGN_OR_RETURN(cv::Mat d,
+                             StandardizedDistances(qry.bubble, ref.bubble, options, variant.metric,
+                                                   variant.per_traversal));
       if (variant.keep != nullptr) *variant.keep = d;
       matrices.emplace_back(variant.name, std::move(d));
     }
@@ -256,7 +255,8 @@ absl::StatusOr<EvaluationReport> RunEvaluation(const std::vector<Traversal>& lea
     }
   }
   for (double tau : config.tau_r_sweep) {
-    if (!std::isfinite(tau)) return absl::InvalidArgumentError("tau_r_sweep: a value is not finite");
+    if (!std::isfinite(tau))
+      return absl::InvalidArgumentError("tau_r_sweep: a value is not finite");
   }
   std::vector<const Traversal*> all;
   for (const Traversal& t : learn) all.push_back(&t);
@@ -274,9 +274,9 @@ absl::StatusOr<EvaluationReport> RunEvaluation(const std::vector<Traversal>& lea
     names.push_back(t->name);
   }
   if (ground_truth.traversal_count() != static_cast<int>(all.size())) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("ground truth maps ", ground_truth.traversal_count(), " traversals, ",
-                     all.size(), " given"));
+    return absl::InvalidArgumentError(absl::StrCat("ground truth maps ",
+                                                   ground_truth.traversal_count(), " traversals, ",
+                                                   all.size(), " given"));
   }
   const int first_revisit = static_cast<int>(learn.size());
   TOPOS_RETURN_IF_ERROR(config.detector.Validate());

@@ -122,7 +122,7 @@ struct EvaluationReport {
   std::string illumination;
   double tau_r = 0.0;
   bool subplaces = true;
-  PlaceMetrics places;                         // all revisits
+  PlaceMetrics places;  // all revisits
   std::vector<PlaceMetrics> places_per_revisit;
   std::vector<TraversalCounts> counts;         // every traversal (Table 2.3)
   std::vector<PlaceDecisionRecord> decisions;  // every detected place, all traversals

@@ -47,14 +47,12 @@ std::string JsonNames(const std::vector<std::string>& v) {
 }
 
 std::string JsonPlaceMetrics(const PlaceMetrics& m) {
-  return absl::StrCat("{\"revisit_places\": ", m.revisit_places,
-                      ", \"with_counterpart\": ", m.with_counterpart,
-                      ", \"recognitions\": ", m.recognitions,
-                      ", \"true_recognitions\": ", m.true_recognitions,
-                      ", \"false_recognitions\": ", m.false_recognitions,
-                      ", \"precision\": ", JsonNumber(m.precision),
-                      ", \"recall\": ", JsonNumber(m.recall),
-                      ", \"learned_places\": ", m.learned_places, "}");
+  return absl::StrCat(
+      "{\"revisit_places\": ", m.revisit_places, ", \"with_counterpart\": ", m.with_counterpart,
+      ", \"recognitions\": ", m.recognitions, ", \"true_recognitions\": ", m.true_recognitions,
+      ", \"false_recognitions\": ", m.false_recognitions,
+      ", \"precision\": ", JsonNumber(m.precision), ", \"recall\": ", JsonNumber(m.recall),
+      ", \"learned_places\": ", m.learned_places, "}");
 }
 
 std::string JsonCounts(const TraversalCounts& c) {
@@ -76,11 +74,11 @@ std::string JsonArray(const std::vector<T>& items, F render, const char* indent)
 }
 
 std::string JsonRun(const PlaceRun& r) {
-  return absl::StrCat("{\"illumination\": ", JsonString(r.illumination),
-                      ", \"subplaces\": ", JsonBool(r.subplaces), ", \"tau_r\": ", JsonNumber(r.tau_r),
-                      ", \"all\": ", JsonPlaceMetrics(r.overall),
-                      ", \"per_revisit\": ", JsonArray(r.per_revisit, JsonPlaceMetrics, "        "),
-                      ", \"counts\": ", JsonArray(r.counts, JsonCounts, "        "), "}");
+  return absl::StrCat(
+      "{\"illumination\": ", JsonString(r.illumination), ", \"subplaces\": ", JsonBool(r.subplaces),
+      ", \"tau_r\": ", JsonNumber(r.tau_r), ", \"all\": ", JsonPlaceMetrics(r.overall),
+      ", \"per_revisit\": ", JsonArray(r.per_revisit, JsonPlaceMetrics, "        "),
+      ", \"counts\": ", JsonArray(r.counts, JsonCounts, "        "), "}");
 }
 
 std::string FileStem(const std::string& name) {
@@ -90,15 +88,19 @@ std::string FileStem(const std::string& name) {
 }
 
 std::vector<std::string> MetricsCells(const PlaceMetrics& m) {
-  return {absl::StrCat(m.revisit_places),     absl::StrCat(m.with_counterpart),
-          absl::StrCat(m.recognitions),       absl::StrCat(m.true_recognitions),
-          absl::StrCat(m.false_recognitions), Ratio(m.precision),
-          Ratio(m.recall),                    absl::StrCat(m.learned_places)};
+  return {absl::StrCat(m.revisit_places),
+          absl::StrCat(m.with_counterpart),
+          absl::StrCat(m.recognitions),
+          absl::StrCat(m.true_recognitions),
+          absl::StrCat(m.false_recognitions),
+          Ratio(m.precision),
+          Ratio(m.recall),
+          absl::StrCat(m.learned_places)};
 }
 
 const std::vector<std::string> kMetricsHeader = {
-    "revisit places", "with counterpart", "recognitions", "true", "false",
-    "precision",      "recall",           "map places"};
+    "revisit places", "with counterpart", "recognitions", "true",
+    "false",          "precision",        "recall",       "map places"};
 
 std::vector<std::string> Concat(std::vector<std::string> a, const std::vector<std::string>& b) {
   a.insert(a.end(), b.begin(), b.end());
@@ -125,15 +127,15 @@ std::vector<ReportTable> ReportTables(const EvaluationReport& report) {
     t.rows.push_back(Concat({"all revisits"}, MetricsCells(report.places)));
     for (size_t i = 0; i < report.places_per_revisit.size() && report.revisit_names.size() > 1;
          ++i) {
-      t.rows.push_back(Concat({report.revisit_names[i]}, MetricsCells(report.places_per_revisit[i])));
+      t.rows.push_back(
+          Concat({report.revisit_names[i]}, MetricsCells(report.places_per_revisit[i])));
     }
     tables.push_back(std::move(t));
 
     ReportTable c{"counts",
                   "Learned / recognised / detected places per traversal (thesis Table 2.3)",
                   {"method", "subplaces", "tau_r", "traversal", "visit", "detected",
-                   "first-time (no counterpart)", "learned", "recognised true",
-                   "recognised false"},
+                   "first-time (no counterpart)", "learned", "recognised true", "recognised false"},
                   {}};
     for (const PlaceRun& r : report.by_method) {
       for (const TraversalCounts& k : r.counts) {
@@ -161,8 +163,10 @@ std::vector<ReportTable> ReportTables(const EvaluationReport& report) {
     tables.push_back(std::move(t));
   }
   if (!report.sweep.empty()) {
-    ReportTable t{"tau_r", "Place recognition per tau_r",
-                  Concat({"method", "subplaces", "tau_r", "traversal"}, kMetricsHeader), {}};
+    ReportTable t{"tau_r",
+                  "Place recognition per tau_r",
+                  Concat({"method", "subplaces", "tau_r", "traversal"}, kMetricsHeader),
+                  {}};
     for (const PlaceRun& r : report.sweep) {
       const std::vector<std::string> key = {r.illumination, YesNo(r.subplaces), Tau(r.tau_r)};
       t.rows.push_back(Concat(Concat(key, {"all revisits"}), MetricsCells(r.overall)));
@@ -173,19 +177,21 @@ std::vector<ReportTable> ReportTables(const EvaluationReport& report) {
     }
     tables.push_back(std::move(t));
   }
-  ReportTable retrieval{"retrieval",
-                        absl::StrFormat("Frame retrieval (tolerance +-%d frames)", report.tolerance),
-                        {"method", "illumination", "query", "reference", "queries with match",
-                         "R@1", "R@5", "AUC-PR"},
-                        {}};
+  ReportTable retrieval{
+      "retrieval",
+      absl::StrFormat("Frame retrieval (tolerance +-%d frames)", report.tolerance),
+      {"method", "illumination", "query", "reference", "queries with match", "R@1", "R@5",
+       "AUC-PR"},
+      {}};
   for (const RetrievalRow& r : report.retrieval) {
     retrieval.rows.push_back({r.method, r.illumination.empty() ? "-" : r.illumination, r.query,
                               r.reference, absl::StrCat(r.metrics.queries_with_match),
                               Ratio(r.metrics.recall_at_1), Ratio(r.metrics.recall_at_5),
                               Ratio(r.metrics.auc_pr)});
   }
-  tables.push_back(std::move(retrieval));
-  ReportTable timing{"timing", "Time measured in this run (ms)",
+  if (!retrieval.rows.empty()) tables.push_back(std::move(retrieval));
+  ReportTable timing{"timing",
+                     "Time measured in this run (ms)",
                      {"method", "frames", "descriptor ms/frame mean", "descriptor ms/frame p50",
                       "detector ms/frame mean", "detector ms/frame p50", "places",
                       "memory ms/place mean", "memory ms/place p50", "decision ms/frame"},
@@ -240,21 +246,20 @@ std::string ReportToJson(const EvaluationReport& report) {
   o << "  \"learn\": " << JsonNames(report.learn_names) << ",\n";
   o << "  \"revisit\": " << JsonNames(report.revisit_names) << ",\n";
   o << "  \"places\": " << JsonPlaceMetrics(m) << ",\n";
-  o << "  \"places_per_revisit\": " << JsonArray(report.places_per_revisit, JsonPlaceMetrics, "    ")
-    << ",\n";
+  o << "  \"places_per_revisit\": "
+    << JsonArray(report.places_per_revisit, JsonPlaceMetrics, "    ") << ",\n";
   o << "  \"counts\": " << JsonArray(report.counts, JsonCounts, "    ") << ",\n";
   o << "  \"detection\": "
     << JsonArray(
            report.detection,
            [](const DetectionRow& d) {
              const PlaceDetectionMetrics& x = d.metrics;
-             return absl::StrCat("{\"illumination\": ", JsonString(d.illumination),
-                                 ", \"traversal\": ", JsonString(d.traversal),
-                                 ", \"detected\": ", x.detected, ", \"correct\": ", x.correct,
-                                 ", \"ground_truth_places\": ", x.ground_truth_places,
-                                 ", \"covered\": ", x.covered,
-                                 ", \"precision\": ", JsonNumber(x.precision),
-                                 ", \"recall\": ", JsonNumber(x.recall), "}");
+             return absl::StrCat(
+                 "{\"illumination\": ", JsonString(d.illumination),
+                 ", \"traversal\": ", JsonString(d.traversal), ", \"detected\": ", x.detected,
+                 ", \"correct\": ", x.correct, ", \"ground_truth_places\": ", x.ground_truth_places,
+                 ", \"covered\": ", x.covered, ", \"precision\": ", JsonNumber(x.precision),
+                 ", \"recall\": ", JsonNumber(x.recall), "}");
            },
            "    ")
     << ",\n";
@@ -343,14 +348,13 @@ absl::Status WriteReportFiles(const EvaluationReport& report, const std::string&
     for (const RetrievalRow& r : report.retrieval) {
       if (r.query != query) continue;
       reference = r.reference;
-      curves.push_back({r.illumination.empty() ? r.method
-                                               : absl::StrCat(r.method, " (", r.illumination, ")"),
-                        r.metrics.pr_curve});
+      curves.push_back(
+          {r.illumination.empty() ? r.method : absl::StrCat(r.method, " (", r.illumination, ")"),
+           r.metrics.pr_curve});
     }
     if (curves.empty()) continue;
-    const std::string title =
-        absl::StrFormat("Frame retrieval PR: %s vs %s (+-%d frames)", query, reference,
-                        report.tolerance);
+    const std::string title = absl::StrFormat("Frame retrieval PR: %s vs %s (+-%d frames)", query,
+                                              reference, report.tolerance);
     if (absl::Status s = WritePrecisionRecallPlot(
             curves, title, (root / ("pr_" + FileStem(query) + ".png")).string());
         !s.ok()) {

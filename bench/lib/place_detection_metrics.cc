@@ -51,8 +51,8 @@ PlaceDetectionMetrics EvaluatePlaceDetection(const std::vector<std::vector<int>>
   }
   for (bool c : covered) m.covered += c ? 1 : 0;
   m.precision = m.detected > 0 ? static_cast<double>(m.correct) / m.detected : 0.0;
-  m.recall = m.ground_truth_places > 0 ? static_cast<double>(m.covered) / m.ground_truth_places
-                                       : 0.0;
+  m.recall =
+      m.ground_truth_places > 0 ? static_cast<double>(m.covered) / m.ground_truth_places : 0.0;
   return m;
 }
 
@@ -86,9 +86,8 @@ absl::StatusOr<std::vector<std::string>> ParsePlaceLabels(
   for (size_t l = 1; l < lines.size(); ++l) {
     const std::vector<std::string> fields = fields_of(lines[l]);
     if (fields.size() != header.size()) {
-      return absl::InvalidArgumentError(absl::StrCat("labels CSV line ", l + 1, ": ",
-                                                     fields.size(), " fields, header has ",
-                                                     header.size()));
+      return absl::InvalidArgumentError(absl::StrCat("labels CSV line ", l + 1, ": ", fields.size(),
+                                                     " fields, header has ", header.size()));
     }
     int index = -1;
     if (frame_column >= 0) {

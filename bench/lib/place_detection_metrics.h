@@ -48,10 +48,10 @@ std::vector<GroundTruthPlace> GroundTruthPlaces(const std::vector<std::string>& 
 bool IsCorrectDetection(const std::vector<int>& detected, const GroundTruthPlace& truth);
 
 struct PlaceDetectionMetrics {
-  int detected = 0;              // detected places
-  int correct = 0;               // detected places correct for some G
-  int ground_truth_places = 0;   // G
-  int covered = 0;               // G with a correct detected place
+  int detected = 0;             // detected places
+  int correct = 0;              // detected places correct for some G
+  int ground_truth_places = 0;  // G
+  int covered = 0;              // G with a correct detected place
   double precision = 0.0;
   double recall = 0.0;
 };

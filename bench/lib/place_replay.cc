@@ -54,8 +54,8 @@ std::pair<int, int> FromFrameId(uint64_t id) {
   return {static_cast<int>(id >> 32), static_cast<int>((id & 0xffffffffu) - 1)};
 }
 
-PlaceMetrics CountRecognitions(const std::vector<PlaceDecisionRecord>& decisions,
-                               int first_revisit, int traversal) {
+PlaceMetrics CountRecognitions(const std::vector<PlaceDecisionRecord>& decisions, int first_revisit,
+                               int traversal) {
   PlaceMetrics m;
   for (const PlaceDecisionRecord& d : decisions) {
     if (d.traversal < first_revisit || (traversal >= 0 && d.traversal != traversal)) continue;
@@ -112,16 +112,15 @@ absl::StatusOr<DetectedTraversal> DetectPlaces(int traversal,
 }
 
 absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& detected,
-                                          const std::vector<std::string>& names,
-                                          int first_revisit, const PlaceMemoryOptions& options,
-                                          bool subplaces, const CorrespondenceTable& ground_truth,
-                                          int tolerance) {
+                                          const std::vector<std::string>& names, int first_revisit,
+                                          const PlaceMemoryOptions& options, bool subplaces,
+                                          const CorrespondenceTable& ground_truth, int tolerance) {
   const int traversal_count = static_cast<int>(detected.size());
   if (static_cast<int>(names.size()) != traversal_count ||
       ground_truth.traversal_count() != traversal_count) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "replay: ", traversal_count, " detected traversals but ", names.size(), " names and ",
-        ground_truth.traversal_count(), " ground-truth traversals"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("replay: ", traversal_count, " detected traversals but ", names.size(),
+                     " names and ", ground_truth.traversal_count(), " ground-truth traversals"));
   }
   TOPOS_ASSIGN_OR_RETURN(PlaceMemory memory, PlaceMemory::Create(options));
   ReplayResult out;
@@ -172,6 +171,26 @@ absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& 
     out.counts.push_back(CountTraversal(out.decisions, t, names[t], t < first_revisit));
   }
   return out;
+}
+
+void ScoreDecisionsInOrder(const CorrespondenceTable& ground_truth, int first_revisit,
+                           int tolerance, std::vector<PlaceDecisionRecord>* records) {
+  const int traversal_count = ground_truth.traversal_count();
+  std::set<uint64_t> held;
+  std::map<uint64_t, std::set<uint64_t>> held_by_place;
+  for (PlaceDecisionRecord& r : *records) {
+    if (r.traversal >= first_revisit) {
+      r.has_counterpart = HalfHaveCounterparts(ground_truth, traversal_count, tolerance,
+                                               r.traversal, r.frames, held);
+      r.correct =
+          r.recognized && HalfHaveCounterparts(ground_truth, traversal_count, tolerance,
+                                               r.traversal, r.frames, held_by_place[r.place_id]);
+    }
+    for (int f : r.frames) {
+      held.insert(FrameId(r.traversal, f));
+      held_by_place[r.place_id].insert(FrameId(r.traversal, f));
+    }
+  }
 }
 
 }  // namespace topos::bench

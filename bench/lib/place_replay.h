@@ -85,8 +85,8 @@ struct TraversalCounts {
 // The counting rule over decision records already marked with
 // has_counterpart / correct: every record of a traversal >= first_revisit
 // (or only of `traversal` when it is >= 0). learned_places is left 0.
-PlaceMetrics CountRecognitions(const std::vector<PlaceDecisionRecord>& decisions,
-                               int first_revisit, int traversal = -1);
+PlaceMetrics CountRecognitions(const std::vector<PlaceDecisionRecord>& decisions, int first_revisit,
+                               int traversal = -1);
 
 // Table 2.3 counts of traversal `traversal` from its decision records.
 TraversalCounts CountTraversal(const std::vector<PlaceDecisionRecord>& decisions, int traversal,
@@ -117,10 +117,18 @@ struct ReplayResult {
 // subplace of all frames per place (the thesis's "without subplaces").
 // `names` has one entry per traversal; `ground_truth` uses the same order.
 absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& detected,
-                                          const std::vector<std::string>& names,
-                                          int first_revisit, const PlaceMemoryOptions& memory,
-                                          bool subplaces, const CorrespondenceTable& ground_truth,
-                                          int tolerance);
+                                          const std::vector<std::string>& names, int first_revisit,
+                                          const PlaceMemoryOptions& memory, bool subplaces,
+                                          const CorrespondenceTable& ground_truth, int tolerance);
+
+// Scores decisions made elsewhere (a server), given in decision order with
+// traversal, frames, recognized and place_id set. The map's content before
+// each decision is rebuilt from the earlier ones (a learned place holds its
+// frames; a recognition adds the detected place's frames to the recognised
+// place); has_counterpart and correct are then set by the counting rule for
+// every record of a traversal >= first_revisit.
+void ScoreDecisionsInOrder(const CorrespondenceTable& ground_truth, int first_revisit,
+                           int tolerance, std::vector<PlaceDecisionRecord>* records);
 
 }  // namespace topos::bench
 

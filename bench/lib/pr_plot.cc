@@ -46,17 +46,16 @@ cv::Point PlotPixel(const PrPlotOptions& o, double recall, double precision) {
 cv::Scalar CurveColour(int index) {
   // Tableau-10 followed by ten darker / more saturated tones (BGR).
   static const cv::Scalar kPalette[] = {
-      {180, 119, 31}, {14, 127, 255}, {44, 160, 44},  {40, 39, 214},   {189, 103, 148},
-      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188},  {207, 190, 23},
-      {128, 0, 0},    {0, 0, 128},    {0, 100, 0},    {128, 0, 128},   {0, 128, 128},
-      {0, 69, 255},   {255, 0, 255},  {50, 50, 50},   {0, 215, 255},   {255, 144, 30}};
+      {180, 119, 31}, {14, 127, 255},  {44, 160, 44},   {40, 39, 214},  {189, 103, 148},
+      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23},
+      {128, 0, 0},    {0, 0, 128},     {0, 100, 0},     {128, 0, 128},  {0, 128, 128},
+      {0, 69, 255},   {255, 0, 255},   {50, 50, 50},    {0, 215, 255},  {255, 144, 30}};
   constexpr int kColours = sizeof(kPalette) / sizeof(kPalette[0]);
   return kPalette[index % kColours];
 }
 
 absl::StatusOr<cv::Mat> DrawPrecisionRecallPlot(const std::vector<PrCurve>& curves,
-                                                const std::string& title,
-                                                const PrPlotOptions& o) {
+                                                const std::string& title, const PrPlotOptions& o) {
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   for (const PrCurve& c : curves) {
     for (const PrecisionRecallPoint& p : c.points) {
@@ -71,7 +70,8 @@ absl::StatusOr<cv::Mat> DrawPrecisionRecallPlot(const std::vector<PrCurve>& curv
   int legend_width = 0;
   for (const PrCurve& c : curves) {
     int baseline = 0;
-    legend_width = std::max(legend_width, cv::getTextSize(c.label, kFont, 0.45, 1, &baseline).width);
+    legend_width =
+        std::max(legend_width, cv::getTextSize(c.label, kFont, 0.45, 1, &baseline).width);
   }
   const int legend_box = curves.empty() ? 0 : legend_width + 50;
   cv::Mat image(o.height, o.width + legend_box, CV_8UC3, cv::Scalar(255, 255, 255));
@@ -94,7 +94,8 @@ absl::StatusOr<cv::Mat> DrawPrecisionRecallPlot(const std::vector<PrCurve>& curv
     const std::vector<PrecisionRecallPoint>& points = curves[c].points;
     if (points.empty()) continue;
     std::vector<cv::Point> line = {PlotPixel(o, 0.0, points.front().precision)};
-    for (const PrecisionRecallPoint& p : points) line.push_back(PlotPixel(o, p.recall, p.precision));
+    for (const PrecisionRecallPoint& p : points)
+      line.push_back(PlotPixel(o, p.recall, p.precision));
     cv::polylines(image, line, /*isClosed=*/false, CurveColour(static_cast<int>(c)), 2,
                   cv::LINE_AA);
   }

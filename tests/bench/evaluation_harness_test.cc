@@ -9,15 +9,20 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "bench/lib/evaluation.h"
 #include "bench/lib/evaluation_report.h"
 #include "bench/lib/place_detection_metrics.h"
 #include "bench/lib/place_replay.h"
 #include "bench/lib/pr_plot.h"
 #include "bench/lib/retrieval_metrics.h"
+#include "bench/lib/server_replay.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
+#include "server/map_settings.h"
+#include "server/topos_server.h"
+#include "tests/server/navigate_test_util.h"
 #include "tests/support/test_data.h"
 
 namespace topos::bench {
@@ -98,8 +103,8 @@ TEST(PlaceDetectionMetricsTest, ParsesLabelsByNameOrIndex) {
       "frame,index,place_label,x,y,heading\n"
       "frame_00000.png,0,room_0,0,0,0\n"
       "frame_00002.png,2,corridor_0_1,1,0,0\n";
-  auto by_name = ParsePlaceLabels(
-      csv, {"/d/frame_00000.png", "/d/frame_00001.png", "/d/frame_00002.png"}, 3);
+  auto by_name =
+      ParsePlaceLabels(csv, {"/d/frame_00000.png", "/d/frame_00001.png", "/d/frame_00002.png"}, 3);
   ASSERT_TRUE(by_name.ok()) << by_name.status();
   EXPECT_EQ(*by_name, (std::vector<std::string>{"room_0", "", "corridor_0_1"}));
   auto by_index = ParsePlaceLabels(csv, {}, 3);  // in-memory frames: index column
@@ -311,6 +316,54 @@ TEST(EvaluationHarnessTest, TablesOnShortSyntheticSequence) {
   EXPECT_EQ(plot.rows, PrPlotOptions().height);
 }
 
+// The same case through a loopback server: the learn traversal's three
+// places are learned there too (the memory learns while it holds fewer than
+// three), so every figure equals the in-process run's: precision and recall
+// 1/3, one true and two false recognitions, detection precision/recall 1.
+TEST(ServerReplayTest, MatchesInProcessRunOnShortSyntheticSequence) {
+  const Case k = MakeCase();
+  EvaluationConfig config = ThesisConfig();
+  config.memory.recognition_threshold = 1.0;
+  testing::ScratchDir scratch;
+  auto server =
+      server::ToposServer::Start(topos::testing::LoopbackOptions((scratch.path() / "db").string()));
+  ASSERT_TRUE(server.ok()) << server.status();
+  ServerReplayOptions options;
+  options.target = absl::StrCat("127.0.0.1:", (*server)->port());
+  options.map_id = "eval-test";
+  options.config = server::ResolvedConfig({config.descriptor, config.detector, config.memory});
+  options.illumination = "adaptive_gamma";
+  options.tau_r = 1.0;
+  auto report = RunServerEvaluation(k.learn, k.revisit, CorrespondenceTable::ByIndex({70, 70}),
+                                    /*tolerance=*/2, options);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->places.revisit_places, 3);
+  EXPECT_EQ(report->places.with_counterpart, 3);
+  EXPECT_EQ(report->places.true_recognitions, 1);
+  EXPECT_EQ(report->places.false_recognitions, 2);
+  EXPECT_DOUBLE_EQ(report->places.precision, 1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(report->places.recall, 1.0 / 3.0);
+  EXPECT_EQ(report->places.learned_places, 3);
+  ASSERT_EQ(report->counts.size(), 2u);
+  EXPECT_EQ(report->counts[0].learned, 3);
+  EXPECT_EQ(report->counts[1].detected, 3);
+  ASSERT_EQ(report->detection.size(), 2u);
+  for (const DetectionRow& d : report->detection) {
+    EXPECT_DOUBLE_EQ(d.metrics.precision, 1.0) << d.traversal;
+    EXPECT_DOUBLE_EQ(d.metrics.recall, 1.0) << d.traversal;
+  }
+  ASSERT_EQ(report->timing.size(), 1u);
+  EXPECT_EQ(report->timing[0].frames, 140);
+  EXPECT_TRUE(report->retrieval.empty());
+  EXPECT_NE(ReportToJson(*report).find("\"recall_at_1\": null"), std::string::npos);
+
+  // The map now holds places: a second run on it is refused.
+  auto again =
+      RunServerEvaluation(k.learn, k.revisit, CorrespondenceTable::ByIndex({70, 70}), 2, options);
+  EXPECT_EQ(again.status().code(), absl::StatusCode::kAlreadyExists);
+  (*server)->Shutdown();
+}
+
 double ColourDistance(const cv::Vec3b& pixel, const cv::Scalar& colour) {
   double d = 0;
   for (int c = 0; c < 3; ++c) d += std::abs(pixel[c] - colour[c]);
@@ -349,10 +402,10 @@ TEST(PrPlotTest, DrawsTheCurveOfATinyDistanceMatrix) {
   PrPlotOptions tiny;
   tiny.width = 10;
   EXPECT_FALSE(DrawPrecisionRecallPlot({}, "x", tiny).ok());
-  EXPECT_FALSE(
-      DrawPrecisionRecallPlot({{"nan", {{0.0, std::nan(""), 0.5}}}}, "x", options).ok());
+  EXPECT_FALSE(DrawPrecisionRecallPlot({{"nan", {{0.0, std::nan(""), 0.5}}}}, "x", options).ok());
   testing::ScratchDir scratch;
-  EXPECT_FALSE(WritePrecisionRecallPlot({}, "x", (scratch.path() / "no" / "dir.png").string()).ok());
+  EXPECT_FALSE(
+      WritePrecisionRecallPlot({}, "x", (scratch.path() / "no" / "dir.png").string()).ok());
 }
 
 }  // namespace

@@ -1,10 +1,10 @@
 #include "bench/lib/evaluation.h"
-#include "bench/lib/evaluation_report.h"
 
 #include <fstream>
 #include <string>
 #include <vector>
 
+#include "bench/lib/evaluation_report.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"

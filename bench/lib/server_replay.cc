@@ -1,0 +1,194 @@
+#include "bench/lib/server_replay.h"
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+#include "absl/strings/str_cat.h"
+#include "client/navigation_client.h"
+#include "core/image_header.h"
+#include "core/status_macros.h"
+#include "opencv2/imgcodecs.hpp"
+
+namespace topos::bench {
+namespace {
+
+// The bytes of frame `index`: its file, or a PNG of the in-memory frame.
+absl::StatusOr<std::string> EncodedFrame(const Traversal& t, int index) {
+  if (!t.frames.empty()) {
+    std::vector<uchar> png;
+    bool ok = false;
+    try {
+      ok = cv::imencode(".png", t.frames[index], png);
+    } catch (const cv::Exception& e) {
+      ok = false;
+    }
+    if (!ok) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("traversal ", t.name, ": cannot encode frame ", index));
+    }
+    return std::string(png.begin(), png.end());
+  }
+  std::ifstream in(t.frame_paths[index], std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  if (!in) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("traversal ", t.name, ": cannot read ", t.frame_paths[index]));
+  }
+  return bytes.str();
+}
+
+// What one session's events say.
+struct SessionEvents {
+  std::mutex mutex;
+  std::vector<v1::NavigateEvent> events;
+};
+
+}  // namespace
+
+absl::StatusOr<EvaluationReport> RunServerEvaluation(const std::vector<Traversal>& learn,
+                                                     const std::vector<Traversal>& revisit,
+                                                     const CorrespondenceTable& ground_truth,
+                                                     int tolerance,
+                                                     const ServerReplayOptions& options) {
+  if (learn.empty() || revisit.empty()) {
+    return absl::InvalidArgumentError("at least one learn and one revisit traversal are needed");
+  }
+  if (tolerance < 0) return absl::InvalidArgumentError("tolerance must be >= 0");
+  std::vector<const Traversal*> all;
+  for (const Traversal& t : learn) all.push_back(&t);
+  for (const Traversal& t : revisit) all.push_back(&t);
+  if (ground_truth.traversal_count() != static_cast<int>(all.size())) {
+    return absl::InvalidArgumentError("ground truth and traversals disagree in number");
+  }
+  const int first_revisit = static_cast<int>(learn.size());
+
+  TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<client::NavigationClient> client,
+                         client::NavigationClient::Create(options.target));
+  TOPOS_ASSIGN_OR_RETURN(v1::Map map, client->GetOrCreateMap(options.map_id, options.config));
+  if (map.place_count() != 0) {
+    return absl::AlreadyExistsError(absl::StrCat("map ", options.map_id, " already holds ",
+                                                 map.place_count(),
+                                                 " places; give a new --server-map"));
+  }
+
+  EvaluationReport report;
+  report.illumination = options.illumination;
+  report.tau_r = options.tau_r;
+  report.subplaces = options.subplaces;
+  report.tolerance = tolerance;
+  for (const Traversal& t : learn) report.learn_names.push_back(t.name);
+  for (const Traversal& t : revisit) report.revisit_names.push_back(t.name);
+  std::vector<double> processing_seconds;
+  std::map<std::string, uint64_t> place_ids;  // server place name -> report id
+
+  for (int t = 0; t < static_cast<int>(all.size()); ++t) {
+    SessionEvents collected;
+    TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<client::NavigationSession> session,
+                           client->OpenSession(options.map_id, absl::StrCat("eval-", t),
+                                               [&collected](const v1::NavigateEvent& e) {
+                                                 std::lock_guard<std::mutex> lock(collected.mutex);
+                                                 collected.events.push_back(e);
+                                               }));
+    for (int f = 0; f < all[t]->size(); ++f) {
+      TOPOS_ASSIGN_OR_RETURN(std::string bytes, EncodedFrame(*all[t], f));
+      absl::StatusOr<ImageHeader> header = ReadImageHeader(bytes);
+      if (!header.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("traversal ", all[t]->name, " frame ", f,
+                                                       ": ", header.status().message()));
+      }
+      v1::Frame frame;
+      frame.set_sequence_number(f + 1);
+      v1::EncodedImage* image = frame.mutable_encoded_image();
+      image->set_data(std::move(bytes));
+      image->set_width(static_cast<int>(header->width));
+      image->set_height(static_cast<int>(header->height));
+      TOPOS_RETURN_IF_ERROR(session->Send(frame));
+    }
+    TOPOS_RETURN_IF_ERROR(session->Finish());
+    session.reset();  // joins the reader: `collected` is ours alone from here
+
+    std::vector<bool> informative(all[t]->size() + 1, false);  // by sequence number
+    const v1::PlaceDetected* pending = nullptr;
+    for (const v1::NavigateEvent& e : collected.events) {
+      if (e.has_frame_error()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("traversal ", all[t]->name, " frame ",
+                         static_cast<int64_t>(e.frame_error().sequence_number()) - 1,
+                         ": server: ", e.frame_error().message()));
+      }
+      if (e.has_frame_result()) {
+        const v1::FrameResult& r = e.frame_result();
+        if (r.sequence_number() >= 1 && r.sequence_number() < informative.size()) {
+          informative[r.sequence_number()] = r.status() != v1::FRAME_STATUS_UNINFORMATIVE;
+        }
+        processing_seconds.push_back(static_cast<double>(r.processing_time().seconds()) +
+                                     1e-9 * r.processing_time().nanos());
+      } else if (e.has_place_detected()) {
+        pending = &e.place_detected();
+      } else if (e.has_place_learned() || e.has_place_recognized()) {
+        if (pending == nullptr) {
+          return absl::InternalError(
+              absl::StrCat("traversal ", all[t]->name, ": a decision without PlaceDetected"));
+        }
+        PlaceDecisionRecord record;
+        record.traversal = t;
+        const uint64_t last = std::min<uint64_t>(pending->last_sequence_number(), all[t]->size());
+        for (uint64_t s = pending->first_sequence_number(); s <= last && s >= 1; ++s) {
+          if (informative[s]) record.frames.push_back(static_cast<int>(s - 1));
+        }
+        record.recognized = e.has_place_recognized();
+        const std::string& name =
+            record.recognized ? e.place_recognized().place() : e.place_learned().place();
+        record.score = record.recognized ? e.place_recognized().score() : e.place_learned().score();
+        auto [it, inserted] = place_ids.emplace(name, place_ids.size() + 1);
+        record.place_id = it->second;
+        report.decisions.push_back(std::move(record));
+        pending = nullptr;
+      }
+    }
+  }
+
+  ScoreDecisionsInOrder(ground_truth, first_revisit, tolerance, &report.decisions);
+  report.places = CountRecognitions(report.decisions, first_revisit);
+  report.places.learned_places = static_cast<int>(place_ids.size());
+  for (int t = 0; t < static_cast<int>(all.size()); ++t) {
+    if (t >= first_revisit) {
+      PlaceMetrics m = CountRecognitions(report.decisions, first_revisit, t);
+      m.learned_places = report.places.learned_places;
+      report.places_per_revisit.push_back(m);
+    }
+    report.counts.push_back(
+        CountTraversal(report.decisions, t, all[t]->name, /*learn=*/t < first_revisit));
+    if (!all[t]->place_labels.empty()) {
+      std::vector<std::vector<int>> frames;
+      for (const PlaceDecisionRecord& d : report.decisions) {
+        if (d.traversal == t) frames.push_back(d.frames);
+      }
+      report.detection.push_back({options.illumination, all[t]->name,
+                                  EvaluatePlaceDetection(frames, all[t]->place_labels)});
+    }
+  }
+  report.by_method.push_back({options.illumination, options.subplaces, options.tau_r, report.places,
+                              report.places_per_revisit, report.counts});
+  // Server-side time per frame (decode + descriptor + detection + memory).
+  TimingRow timing;
+  timing.illumination = absl::StrCat(options.illumination, " (server)");
+  timing.frames = static_cast<int>(processing_seconds.size());
+  timing.places = static_cast<int>(report.decisions.size());
+  if (!processing_seconds.empty()) {
+    std::vector<double> sorted = processing_seconds;
+    std::sort(sorted.begin(), sorted.end());
+    double sum = 0;
+    for (double s : sorted) sum += s;
+    timing.descriptor_ms_mean = 1e3 * sum / sorted.size();
+    timing.descriptor_ms_p50 = 1e3 * sorted[sorted.size() / 2];
+  }
+  report.timing.push_back(timing);
+  return report;
+}
+
+}  // namespace topos::bench
