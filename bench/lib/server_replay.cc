@@ -68,7 +68,13 @@ absl::StatusOr<EvaluationReport> RunServerEvaluation(const std::vector<Traversal
 
   TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<client::NavigationClient> client,
                          client::NavigationClient::Create(options.target));
-  TOPOS_ASSIGN_OR_RETURN(v1::Map map, client->GetOrCreateMap(options.map_id, options.config));
+  absl::StatusOr<v1::Map> got = client->GetOrCreateMap(options.map_id, options.config);
+  if (!got.ok()) {
+    return absl::Status(got.status().code(),
+                        absl::StrCat("server ", options.target, ": map ", options.map_id, ": ",
+                                     got.status().message()));
+  }
+  const v1::Map& map = *got;
   if (map.place_count() != 0) {
     return absl::AlreadyExistsError(absl::StrCat("map ", options.map_id, " already holds ",
                                                  map.place_count(),
@@ -106,9 +112,15 @@ absl::StatusOr<EvaluationReport> RunServerEvaluation(const std::vector<Traversal
       image->set_data(std::move(bytes));
       image->set_width(static_cast<int>(header->width));
       image->set_height(static_cast<int>(header->height));
-      TOPOS_RETURN_IF_ERROR(session->Send(frame));
+      if (absl::Status s = session->Send(frame); !s.ok()) {
+        return absl::Status(s.code(), absl::StrCat("server ", options.target, ": traversal ",
+                                                   all[t]->name, " frame ", f, ": ", s.message()));
+      }
     }
-    TOPOS_RETURN_IF_ERROR(session->Finish());
+    if (absl::Status s = session->Finish(); !s.ok()) {
+      return absl::Status(s.code(), absl::StrCat("server ", options.target, ": traversal ",
+                                                 all[t]->name, ": ", s.message()));
+    }
     session.reset();  // joins the reader: `collected` is ours alone from here
 
     std::vector<bool> informative(all[t]->size() + 1, false);  // by sequence number
