@@ -146,6 +146,29 @@ std::vector<ReportTable> ReportTables(const EvaluationReport& report) {
       }
     }
     tables.push_back(std::move(c));
+
+    // The same counts in the thesis's own layout: one row per method, per
+    // traversal "detected(first-time)", learned, "xT + yF".
+    ReportTable compact{"table_2_3", "Thesis Table 2.3 layout", {"method"}, {}};
+    for (const std::string& name : report.learn_names) {
+      compact.header.push_back(absl::StrCat(name, " learned"));
+      compact.header.push_back(absl::StrCat(name, " recognised"));
+    }
+    for (const std::string& name : report.revisit_names) {
+      compact.header.push_back(absl::StrCat(name, " detected (first-time)"));
+      compact.header.push_back(absl::StrCat(name, " learned"));
+      compact.header.push_back(absl::StrCat(name, " recognised"));
+    }
+    for (const PlaceRun& r : report.by_method) {
+      std::vector<std::string> row = {r.illumination};
+      for (const TraversalCounts& k : r.counts) {
+        if (!k.learn) row.push_back(absl::StrCat(k.detected, "(", k.first_time, ")"));
+        row.push_back(absl::StrCat(k.learned));
+        row.push_back(absl::StrCat(k.true_recognitions, "T + ", k.false_recognitions, "F"));
+      }
+      compact.rows.push_back(std::move(row));
+    }
+    if (!compact.rows.empty()) tables.push_back(std::move(compact));
   }
   if (!report.detection.empty()) {
     ReportTable t{"detection",

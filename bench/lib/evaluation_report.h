@@ -5,7 +5,10 @@
 //   places        the configured pipeline's place recognition, all revisits
 //                 and per revisit traversal [places.csv]
 //   counts        learned / recognised / detected per traversal and method,
-//                 at the configured τ_r (thesis Table 2.3 layout) [counts.csv]
+//                 at the configured τ_r [counts.csv]
+//   table_2_3     the same counts in the thesis's Table 2.3 layout: a row per
+//                 method, "detected(first-time)", learned, "xT + yF" per
+//                 traversal [table_2_3.csv]
 //   detection     place detection precision/recall per method and labelled
 //                 traversal [detection.csv]
 //   tau_r         place recognition per method, subplace mode, τ_r and

@@ -17,6 +17,7 @@
 #include "bench/lib/pr_plot.h"
 #include "bench/lib/retrieval_metrics.h"
 #include "bench/lib/server_replay.h"
+#include "bench/lib/synthetic_site.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
@@ -118,6 +119,33 @@ TEST(PlaceDetectionMetricsTest, ParsesLabelsByNameOrIndex) {
   EXPECT_NE(no_label.status().message().find("place_label"), std::string::npos);
   EXPECT_FALSE(ParsePlaceLabels("frame,place_label\nf.png\n", {}, 1).ok());
   EXPECT_FALSE(ParsePlaceLabels("", {}, 1).ok());
+}
+
+TEST(PlaceDetectionMetricsTest, LoadTraversalReadsTopoSimLabels) {
+  SiteOptions site_options;
+  site_options.frames = 12;
+  site_options.width = 64;
+  site_options.height = 48;
+  auto site = SyntheticSite::Create(site_options);
+  ASSERT_TRUE(site.ok()) << site.status();
+  testing::ScratchDir scratch;
+  const std::string dir = (scratch.path() / "cloudy").string();
+  ASSERT_TRUE(WriteSiteSequence(*site, dir).ok());
+  auto t = LoadTraversal(dir);
+  ASSERT_TRUE(t.ok()) << t.status();
+  ASSERT_EQ(t->size(), 12);
+  ASSERT_EQ(t->place_labels.size(), 12u);
+  for (int i = 0; i < 12; ++i) EXPECT_EQ(t->place_labels[i], site->labels()[i].place_label);
+
+  // An explicit file replaces them; a broken one is refused, naming it.
+  const std::string other = (scratch.path() / "other.csv").string();
+  std::ofstream(other) << "index,place_label\n0,hall\n";
+  ASSERT_TRUE(LoadPlaceLabels(other, &*t).ok());
+  EXPECT_EQ(t->place_labels[0], "hall");
+  EXPECT_EQ(t->place_labels[1], "");
+  std::ofstream(other) << "index\n0\n";
+  const absl::Status broken = LoadPlaceLabels(other, &*t);
+  EXPECT_NE(broken.message().find("other.csv"), std::string::npos) << broken;
 }
 
 PlaceDecisionRecord Record(int traversal, bool has_counterpart, bool recognized, bool correct) {
@@ -300,7 +328,7 @@ TEST(EvaluationHarnessTest, TablesOnShortSyntheticSequence) {
   const std::string out = (scratch.path() / "out").string();
   ASSERT_TRUE(WriteReportFiles(*report, out).ok());
   for (const char* name : {"report.md", "report.json", "places.csv", "counts.csv", "detection.csv",
-                           "tau_r.csv", "retrieval.csv", "timing.csv"}) {
+                           "tau_r.csv", "retrieval.csv", "timing.csv", "table_2_3.csv"}) {
     EXPECT_TRUE(std::filesystem::is_regular_file(std::filesystem::path(out) / name)) << name;
   }
   std::ifstream tau_csv(std::filesystem::path(out) / "tau_r.csv");
@@ -311,6 +339,13 @@ TEST(EvaluationHarnessTest, TablesOnShortSyntheticSequence) {
             "method,subplaces,tau_r,traversal,revisit places,with counterpart,recognitions,true,"
             "false,precision,recall,map places");
   EXPECT_EQ(first, "adaptive_gamma,yes,1.00,all revisits,3,3,3,1,2,0.333,0.333,3");
+  std::ifstream table_csv(std::filesystem::path(out) / "table_2_3.csv");
+  std::getline(table_csv, header);
+  std::getline(table_csv, first);
+  EXPECT_EQ(header,
+            "method,learn learned,learn recognised,revisit detected (first-time),revisit learned,"
+            "revisit recognised");
+  EXPECT_EQ(first, "adaptive_gamma,3,0T + 0F,3(0),0,1T + 2F");
   const cv::Mat plot = cv::imread((std::filesystem::path(out) / "pr_revisit.png").string());
   EXPECT_GT(plot.cols, PrPlotOptions().width);  // plus the legend
   EXPECT_EQ(plot.rows, PrPlotOptions().height);
