@@ -46,7 +46,7 @@ WatchMapReactor::WatchMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
     : env_(env) {
   if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
     finish_called_ = true;
-    Finish(*refused);
+    Finish(rpc_timer_.Record(*refused));
     return;
   }
   setup_pending_ = true;
@@ -114,7 +114,7 @@ void WatchMapReactor::Register(std::string map_name, bool include_frame_results)
     }
     if (start_write) StartWrite(&write_buffer_);
   }
-  if (finish) Finish(end_status_);
+  if (finish) Finish(rpc_timer_.Record(end_status_));
 }
 
 void WatchMapReactor::Enqueue(const topos::v1::NavigateEvent& event) {
@@ -146,7 +146,7 @@ void WatchMapReactor::EndFromMap(const absl::Status& why) {
     watcher_id_ = 0;
     finish = ShouldFinishLocked();
   }
-  if (finish) Finish(end_status_);
+  if (finish) Finish(rpc_timer_.Record(end_status_));
 }
 
 void WatchMapReactor::StartNextWriteLocked(bool* start_write) {
@@ -185,7 +185,7 @@ void WatchMapReactor::OnWriteDone(bool ok) {
   }
   if (start_write) StartWrite(&write_buffer_);
   if (end) OnCancel();
-  if (finish) Finish(end_status_);
+  if (finish) Finish(rpc_timer_.Record(end_status_));
 }
 
 void WatchMapReactor::OnCancel() {
@@ -207,10 +207,11 @@ void WatchMapReactor::OnCancel() {
     watcher_id_ = 0;
     finish = ShouldFinishLocked();
   }
-  if (finish) Finish(end_status_);
+  if (finish) Finish(rpc_timer_.Record(end_status_));
 }
 
 void WatchMapReactor::OnDone() {
+  rpc_timer_.Observe(env_->metrics);
   Release(env_, holds_stream_slot_);
   delete this;
 }
@@ -222,7 +223,7 @@ ExportMapReactor::ExportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*
     : env_(env) {
   if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
     finish_called_ = true;
-    Finish(*refused);
+    Finish(rpc_timer_.Record(*refused));
     return;
   }
   env_->pool->Submit([this, name = request->name()] { Prepare(name); });
@@ -263,7 +264,7 @@ void ExportMapReactor::Prepare(std::string map_name) {
     NextLocked(&start_write, &finish);
   }
   if (start_write) StartWrite(&chunks_[next_chunk_ - 1]);
-  if (finish) Finish(*finish);
+  if (finish) Finish(rpc_timer_.Record(*finish));
 }
 
 void ExportMapReactor::NextLocked(bool* start_write, std::optional<grpc::Status>* finish) {
@@ -294,7 +295,7 @@ void ExportMapReactor::OnWriteDone(bool ok) {
   }
   // chunks_ is not modified after Prepare, so the pointer stays valid.
   if (start_write) StartWrite(&chunks_[next_chunk_ - 1]);
-  if (finish) Finish(*finish);
+  if (finish) Finish(rpc_timer_.Record(*finish));
 }
 
 void ExportMapReactor::OnCancel() {
@@ -305,10 +306,11 @@ void ExportMapReactor::OnCancel() {
     cancelled_ = true;
     NextLocked(&start_write, &finish);
   }
-  if (finish) Finish(*finish);
+  if (finish) Finish(rpc_timer_.Record(*finish));
 }
 
 void ExportMapReactor::OnDone() {
+  rpc_timer_.Observe(env_->metrics);
   Release(env_, holds_stream_slot_);
   delete this;
 }
@@ -320,7 +322,7 @@ ImportMapReactor::ImportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*
     : env_(env), context_(context), response_(response) {
   if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
     finish_called_ = true;
-    Finish(*refused);
+    Finish(rpc_timer_.Record(*refused));
     return;
   }
   StartRead(&read_buffer_);
@@ -415,14 +417,15 @@ void ImportMapReactor::OnReadDone(bool ok) {
       return;
     }
     if (!ClaimFinish()) return;
-    Finish(ToGrpcStatus(accepted));
+    Finish(rpc_timer_.Record(ToGrpcStatus(accepted)));
     return;
   }
   // The client half-closed (or the call was cancelled).
   if (expect_ != Expect::kEnd) {
     if (!ClaimFinish()) return;
-    Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                        "chunk.trailer: the stream ended before the archive trailer"));
+    Finish(rpc_timer_.Record(
+        grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                     "chunk.trailer: the stream ended before the archive trailer")));
     return;
   }
   env_->pool->Submit([this] {
@@ -432,7 +435,7 @@ void ImportMapReactor::OnReadDone(bool ok) {
     // Finish outside mutex_: it may run OnDone (delete this) on another
     // thread before a lock held here would be released.
     if (!ClaimFinish()) return;
-    Finish(ToGrpcStatus(status));
+    Finish(rpc_timer_.Record(ToGrpcStatus(status)));
   });
 }
 
@@ -449,6 +452,7 @@ void ImportMapReactor::OnCancel() {
 }
 
 void ImportMapReactor::OnDone() {
+  rpc_timer_.Observe(env_->metrics);
   Release(env_, holds_stream_slot_);
   delete this;
 }

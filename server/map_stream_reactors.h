@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "grpcpp/grpcpp.h"
+#include "server/rpc_timer.h"
 #include "server/service_env.h"
 #include "topos/v1/topos_service.grpc.pb.h"
 
@@ -50,6 +51,7 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   bool ShouldFinishLocked();
   void StartNextWriteLocked(bool* start_write);
 
+  RpcTimer rpc_timer_{"WatchMap"};
   ServiceEnv* const env_;
   bool holds_stream_slot_ = false;
   std::mutex mutex_;
@@ -85,6 +87,7 @@ class ExportMapReactor final : public grpc::ServerWriteReactor<topos::v1::MapArc
   // With mutex_ held: the next action.
   void NextLocked(bool* start_write, std::optional<grpc::Status>* finish);
 
+  RpcTimer rpc_timer_{"ExportMap"};
   ServiceEnv* const env_;
   bool holds_stream_slot_ = false;
   std::mutex mutex_;
@@ -115,6 +118,7 @@ class ImportMapReactor final : public grpc::ServerReadReactor<topos::v1::ImportM
   absl::Status Accept(const topos::v1::ImportMapRequest& request);
   absl::Status Commit();
 
+  RpcTimer rpc_timer_{"ImportMap"};
   ServiceEnv* const env_;
   grpc::CallbackServerContext* const context_;
   topos::v1::Map* const response_;

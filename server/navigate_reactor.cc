@@ -37,7 +37,7 @@ void NavigateReactor::Run(Actions actions) {
   if (actions.start_write) StartWrite(&write_buffer_);
   if (actions.schedule_work) env_->pool->Submit([this] { Work(); });
   // Last: Finish may run OnDone, which deletes this.
-  if (actions.finish.has_value()) Finish(*actions.finish);
+  if (actions.finish.has_value()) Finish(rpc_timer_.Record(*actions.finish));
 }
 
 void NavigateReactor::ScheduleLocked(Actions* actions) {
@@ -145,6 +145,7 @@ void NavigateReactor::OnDone() {
     if (!robot_slot_.empty()) env_->slots.ReleaseRobot(robot_slot_);
   }
   if (holds_stream_slot_) env_->slots.ReleaseStream();
+  rpc_timer_.Observe(env_->metrics);  // before the stream stops counting as active
   env_->metrics->active_streams().Decrement();
   delete this;
 }

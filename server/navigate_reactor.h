@@ -26,6 +26,7 @@
 
 #include "grpcpp/grpcpp.h"
 #include "server/navigation_session.h"
+#include "server/rpc_timer.h"
 #include "server/service_env.h"
 #include "topos/v1/topos_service.grpc.pb.h"
 
@@ -69,6 +70,7 @@ class NavigateReactor final
 
   ServiceEnv* const env_;
   grpc::CallbackServerContext* const context_;
+  RpcTimer rpc_timer_{"Navigate"};
   bool holds_stream_slot_ = false;
 
   std::mutex mutex_;

@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "absl/cleanup/cleanup.h"
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/status_macros.h"
@@ -351,7 +352,8 @@ absl::Status NavigationSession::ProcessFrame(const topos::v1::Frame& frame,
   }
   record_.set_last_processed_sequence_number(frame.sequence_number());
   ++unsaved_frames_;
-  metrics_->CountFrame(FrameStatusName(result->status));
+  // Label values in lower case, like "duplicate" and "error".
+  metrics_->CountFrame(absl::AsciiStrToLower(FrameStatusName(result->status)));
   frame_result(ToProto(result->status), &*result);
   if (result->closed_place.has_value()) return CommitPlace(*result->closed_place, events);
   if (unsaved_frames_ >= options_.checkpoint_interval) return Checkpoint(/*sync=*/true, events);

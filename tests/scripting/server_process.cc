@@ -52,10 +52,16 @@ absl::StatusOr<std::unique_ptr<ServerProcess>> ServerProcess::Start(
   const std::string marker = "listening on port ";
   for (;;) {
     const size_t at = output.find(marker);
-    if (at != std::string::npos && output.find('\n', at) != std::string::npos) {
+    const size_t line_end = at == std::string::npos ? at : output.find('\n', at);
+    if (line_end != std::string::npos) {
       const int port = std::atoi(output.c_str() + at + marker.size());
       if (port <= 0) break;
-      return std::unique_ptr<ServerProcess>(new ServerProcess(pid, out[0], port));
+      const std::string metrics_marker = "metrics on port ";
+      const size_t metrics_at = output.find(metrics_marker, at);
+      const int metrics_port = metrics_at < line_end
+                                   ? std::atoi(output.c_str() + metrics_at + metrics_marker.size())
+                                   : 0;
+      return std::unique_ptr<ServerProcess>(new ServerProcess(pid, out[0], port, metrics_port));
     }
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         give_up - std::chrono::steady_clock::now());

@@ -2,7 +2,8 @@
 // tests that must kill it (SIGKILL) or talk to it from another language.
 //
 // Start() forks/execs the binary with `--listen 127.0.0.1:0 --data-dir DIR`
-// plus any extra flags and waits for its "listening on port N" line. The
+// plus any extra flags and waits for its "listening on port N" line (which
+// also names the metrics port when there is one). The
 // destructor SIGKILLs and reaps the child if it is still running, so a failing
 // test never leaves a server behind.
 //
@@ -36,6 +37,8 @@ class ServerProcess {
   ServerProcess& operator=(const ServerProcess&) = delete;
 
   int port() const { return port_; }
+  // The Prometheus endpoint's port (started with --metrics-listen), else 0.
+  int metrics_port() const { return metrics_port_; }
   pid_t pid() const { return pid_; }
   std::string target() const { return "127.0.0.1:" + std::to_string(port_); }
 
@@ -44,12 +47,13 @@ class ServerProcess {
   int KillAndWait(int signal);
 
  private:
-  ServerProcess(pid_t pid, int stdout_fd, int port)
-      : pid_(pid), stdout_fd_(stdout_fd), port_(port) {}
+  ServerProcess(pid_t pid, int stdout_fd, int port, int metrics_port)
+      : pid_(pid), stdout_fd_(stdout_fd), port_(port), metrics_port_(metrics_port) {}
 
   pid_t pid_;
   int stdout_fd_;
   int port_;
+  int metrics_port_;
 };
 
 }  // namespace topos::testing

@@ -250,6 +250,49 @@ TEST_F(CrashRecoveryTest, SigkillAfterAnAcknowledgementLosesAndDuplicatesNothing
   CheckCrashRecovery(Stream, {2, 5, 9}, 4);
 }
 
+// A resume token is stored before it is sent: SIGKILL right after the
+// client read SessionOpened (no frame sent, so no checkpoint yet), and the
+// token still resumes the session after the restart.
+TEST_F(CrashRecoveryTest, ATokenTheClientReceivedSurvivesAnImmediateSigkill) {
+  ScratchDir dir;
+  const std::string data_dir = (dir.path() / "db").string();
+  auto server = StartServer(data_dir);
+  ASSERT_NE(server, nullptr);
+  auto stub = Connect(server->port());
+  const topos::v1::Map map = CreateTestMap(stub.get(), kMapId);
+  std::string token;
+  {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    auto stream = stub->Navigate(&context);
+    topos::v1::NavigateRequest open;
+    *open.mutable_open() = OpenFor(map.name(), kRobot);
+    ASSERT_TRUE(stream->Write(open));
+    NavigateEvent opened;
+    ASSERT_TRUE(stream->Read(&opened));
+    ASSERT_TRUE(opened.has_session_opened()) << opened.DebugString();
+    token = opened.session_opened().resume_token();
+    const int wait_status = server->KillAndWait(SIGKILL);
+    ASSERT_TRUE(WIFSIGNALED(wait_status) && WTERMSIG(wait_status) == SIGKILL);
+    context.TryCancel();
+  }
+  ASSERT_FALSE(token.empty());
+
+  server = StartServer(data_dir);
+  ASSERT_NE(server, nullptr);
+  stub = Connect(server->port());
+  topos::v1::OpenSession resume = OpenFor(map.name(), kRobot);
+  resume.set_resume_token(token);
+  const auto frames = SyntheticRun({0}, 20, 0, map.descriptor_fingerprint());
+  SessionResult resumed = RunSession(stub.get(), resume, frames);
+  ASSERT_TRUE(resumed.status.ok()) << resumed.status.error_message();
+  ASSERT_TRUE(resumed.events.front().has_session_opened());
+  EXPECT_TRUE(resumed.events.front().session_opened().resumed());
+  EXPECT_EQ(resumed.events.front().session_opened().last_processed_sequence_number(), 0u);
+  EXPECT_EQ(resumed.Count(NavigateEvent::kFrameResult), static_cast<int>(frames.size()));
+  EXPECT_EQ(resumed.Count(NavigateEvent::kPlaceLearned), 1);
+}
+
 // The same with camera frames: GardensPoint day_right JPEGs, decoded and
 // described by the server (a kill can land in the middle of that work).
 TEST_F(CrashRecoveryTest, SigkillDuringAGardensPointWalk) {
