@@ -77,7 +77,12 @@ void NavigateReactor::OnReadDone(bool ok) {
     std::lock_guard<std::mutex> lock(mutex_);
     read_in_flight_ = false;
     if (!ok) {
-      reads_done_ = true;  // client half-closed (or the call ended)
+      // The client half-closed, or the call ended (cancelled, connection
+      // lost, server shutdown): a read fails either way. Only a half-close
+      // may close the robot's open place as at the end of a run; a call
+      // that ended keeps it for the resume.
+      reads_done_ = true;
+      if (context_->IsCancelled()) cancelled_ = true;
       ScheduleLocked(&actions);
       FinishLocked(&actions);
     } else if (!first_message_seen_ && !read_buffer_.has_open()) {
@@ -230,7 +235,9 @@ void NavigateReactor::Work() {
       } else if ((reads_done_ || end_status_.has_value()) && (inbox_.empty() || end_status_) &&
                  !session_closed_) {
         close = true;
-        finish_stream = !cancelled_ && !end_status_.has_value();
+        // IsCancelled again: the cancel may have become known since the
+        // failed read.
+        finish_stream = !cancelled_ && !end_status_.has_value() && !context_->IsCancelled();
       } else {
         // Idle, or paused on a full outbox (OnWriteDone reschedules).
         worker_scheduled_ = false;

@@ -89,6 +89,24 @@ int ServerProcess::KillAndWait(int signal) {
   return status;
 }
 
+void ServerProcess::Signal(int signal) {
+  if (pid_ > 0) kill(pid_, signal);
+}
+
+int ServerProcess::WaitForExit(int timeout_ms) {
+  if (pid_ <= 0) return -1;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (true) {
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      return status;
+    }
+    if (std::chrono::steady_clock::now() >= give_up) return -1;
+    usleep(10000);
+  }
+}
+
 ServerProcess::~ServerProcess() {
   KillAndWait(SIGKILL);
   close(stdout_fd_);

@@ -46,6 +46,12 @@ class ServerProcess {
   // (as from waitpid), or -1 when it was already reaped.
   int KillAndWait(int signal);
 
+  // Sends `signal` without waiting (e.g. SIGTERM, then WaitForExit).
+  void Signal(int signal);
+  // Waits up to `timeout_ms` for the child to exit; its wait status, or -1
+  // when it is still running (or was already reaped).
+  int WaitForExit(int timeout_ms);
+
  private:
   ServerProcess(pid_t pid, int stdout_fd, int port, int metrics_port)
       : pid_(pid), stdout_fd_(stdout_fd), port_(port), metrics_port_(metrics_port) {}

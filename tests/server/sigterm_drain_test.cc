@@ -1,0 +1,241 @@
+// SIGTERM of the real topos-server binary while a robot's Navigate stream is
+// open and a watcher is attached: health goes NOT_SERVING (or the port
+// closes) at once, the watcher and the stream end with a status within the
+// drain deadline, the process exits 0, and the same data directory reopens
+// with the same map and places and the robot's session resumable.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "grpcpp/generic/generic_stub.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "tests/scripting/server_process.h"
+#include "tests/server/navigate_test_util.h"
+#include "tests/support/test_data.h"
+
+namespace topos::testing {
+namespace {
+
+using topos::v1::NavigateEvent;
+using Clock = std::chrono::steady_clock;
+
+constexpr int kDrainGraceMs = 1500;
+
+// grpc.health.v1.Health/Check for service "": "SERVING", "NOT_SERVING", or
+// "RPC <code>" when the call itself fails (e.g. the port is closed).
+std::string Health(int port) {
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
+                                     grpc::InsecureChannelCredentials());
+  grpc::GenericStub generic(channel);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(500));
+  grpc::Slice empty("");
+  grpc::ByteBuffer request(&empty, 1), response;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  grpc::Status status;
+  generic.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request,
+                    &response, [&](grpc::Status s) {
+                      std::lock_guard<std::mutex> lock(mu);
+                      status = s;
+                      done = true;
+                      cv.notify_one();
+                    });
+  std::unique_lock<std::mutex> lock(mu);
+  cv.wait(lock, [&] { return done; });
+  if (!status.ok()) return "RPC " + std::to_string(status.error_code());
+  std::vector<grpc::Slice> slices;
+  if (!response.Dump(&slices).ok()) return "unreadable";
+  std::string bytes;
+  for (auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  if (bytes == std::string("\x08\x01", 2)) return "SERVING";
+  if (bytes == std::string("\x08\x02", 2)) return "NOT_SERVING";
+  return "unexpected response";
+}
+
+using PlaceMembers = std::map<std::string, std::vector<uint64_t>>;
+
+PlaceMembers ListAll(topos::v1::Topos::Stub* stub, const std::string& map) {
+  PlaceMembers places;
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  topos::v1::ListPlacesRequest request;
+  request.set_parent(map);
+  request.set_page_size(1000);
+  request.set_view(topos::v1::PLACE_VIEW_FULL);
+  topos::v1::ListPlacesResponse response;
+  const grpc::Status status = stub->ListPlaces(&context, request, &response);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  for (const auto& place : response.places()) {
+    auto& members = places[place.name()];
+    for (const auto& member : place.members()) members.push_back(member.sequence_number());
+  }
+  return places;
+}
+
+class SigtermDrainTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (access(ServerBinaryPath().c_str(), X_OK) != 0) {
+      GTEST_SKIP() << ServerBinaryPath() << " is not built; build the topos-server target";
+    }
+  }
+  std::unique_ptr<ServerProcess> StartServer(const std::string& data_dir) {
+    auto server =
+        ServerProcess::Start(ServerBinaryPath(), data_dir,
+                             {"--worker-threads", "2", "--drain-grace-ms",
+                              std::to_string(kDrainGraceMs)});
+    EXPECT_TRUE(server.ok()) << server.status();
+    return server.ok() ? *std::move(server) : nullptr;
+  }
+};
+
+TEST_F(SigtermDrainTest, SigtermDrainsStreamsExitsZeroAndLosesNothingAcknowledged) {
+  ScratchDir dir;
+  const std::string data_dir = (dir.path() / "db").string();
+  auto server = StartServer(data_dir);
+  ASSERT_NE(server, nullptr);
+  auto stub = Connect(server->port());
+  const topos::v1::Map map = CreateTestMap(stub.get(), "drained");
+  // Two places and the start of a third: the third is open at the SIGTERM.
+  const auto all = SyntheticRun({0, 1, 2}, 20, 6, map.descriptor_fingerprint());
+  const std::vector<topos::v1::Frame> sent(all.begin(), all.begin() + 60);
+
+  // The watcher.
+  grpc::ClientContext watch_context;
+  watch_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  topos::v1::WatchMapRequest watch_request;
+  watch_request.set_map(map.name());
+  auto watcher = stub->WatchMap(&watch_context, watch_request);
+  watcher->WaitForInitialMetadata();
+  grpc::Status watch_status;
+  Clock::time_point watch_ended;
+  std::thread watch_thread([&] {
+    NavigateEvent event;
+    while (watcher->Read(&event)) {
+    }
+    watch_status = watcher->Finish();
+    watch_ended = Clock::now();
+  });
+
+  // The robot: sends its frames, keeps the stream open.
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  auto stream = stub->Navigate(&context);
+  topos::v1::NavigateRequest open;
+  *open.mutable_open() = OpenFor(map.name(), "robot-t");
+  ASSERT_TRUE(stream->Write(open));
+  for (const auto& frame : sent) {
+    topos::v1::NavigateRequest request;
+    *request.mutable_frame() = frame;
+    ASSERT_TRUE(stream->Write(request));
+  }
+  std::string token;
+  uint64_t last_ack = 0;
+  std::vector<std::string> learned;
+  NavigateEvent event;
+  while (stream->Read(&event)) {
+    if (event.has_session_opened()) token = event.session_opened().resume_token();
+    if (event.has_acknowledgement()) last_ack = event.acknowledgement().sequence_number();
+    if (event.has_place_learned()) learned.push_back(event.place_learned().place());
+    if (event.has_frame_result() && event.frame_result().sequence_number() == sent.size()) break;
+  }
+  ASSERT_FALSE(token.empty());
+  ASSERT_EQ(learned.size(), 2u);
+  const PlaceMembers places_before = ListAll(stub.get(), map.name());
+  ASSERT_EQ(places_before.size(), 2u);
+  ASSERT_EQ(Health(server->port()), "SERVING");
+  grpc::Status stream_status;
+  Clock::time_point stream_ended;
+  std::thread robot_thread([&] {
+    NavigateEvent more;
+    while (stream->Read(&more)) {
+      if (more.has_acknowledgement()) last_ack = more.acknowledgement().sequence_number();
+    }
+    stream_status = stream->Finish();
+    stream_ended = Clock::now();
+  });
+
+  const Clock::time_point term_at = Clock::now();
+  server->Signal(SIGTERM);
+  std::string health = "SERVING";
+  while (health == "SERVING" && Clock::now() - term_at < std::chrono::seconds(5)) {
+    health = Health(server->port());
+  }
+  const auto health_after = Clock::now() - term_at;
+  EXPECT_NE(health, "SERVING");
+  EXPECT_LT(health_after, std::chrono::seconds(1)) << "health still SERVING after the SIGTERM";
+
+  const int wait_status = server->WaitForExit(kDrainGraceMs + 10000);
+  const auto exited_after = Clock::now() - term_at;
+  ASSERT_NE(wait_status, -1) << "the server did not exit";
+  EXPECT_TRUE(WIFEXITED(wait_status) && WEXITSTATUS(wait_status) == 0) << wait_status;
+  robot_thread.join();
+  watch_thread.join();
+  // The watcher is ended at the start of the drain; the robot's stream gets
+  // the grace period and then a status.
+  EXPECT_EQ(watch_status.error_code(), grpc::StatusCode::UNAVAILABLE)
+      << watch_status.error_message();
+  EXPECT_LT(watch_ended - term_at, std::chrono::milliseconds(kDrainGraceMs));
+  EXPECT_FALSE(stream_status.ok());
+  EXPECT_LT(stream_ended - term_at, std::chrono::milliseconds(kDrainGraceMs + 3000));
+  std::printf(
+      "after SIGTERM: health '%s' after %lld ms, watcher %d after %lld ms, stream %d "
+      "('%s') after %lld ms, exit after %lld ms\n",
+      health.c_str(),
+      static_cast<long long>(
+          std::chrono::duration_cast<std::chrono::milliseconds>(health_after).count()),
+      watch_status.error_code(),
+      static_cast<long long>(
+          std::chrono::duration_cast<std::chrono::milliseconds>(watch_ended - term_at).count()),
+      stream_status.error_code(), stream_status.error_message().c_str(),
+      static_cast<long long>(
+          std::chrono::duration_cast<std::chrono::milliseconds>(stream_ended - term_at).count()),
+      static_cast<long long>(
+          std::chrono::duration_cast<std::chrono::milliseconds>(exited_after).count()));
+
+  // Reopen the same directory: the same map, the same places, every frame
+  // sent stored (the drain stored the session), and the session resumes.
+  server = StartServer(data_dir);
+  ASSERT_NE(server, nullptr);
+  stub = Connect(server->port());
+  EXPECT_EQ(ListAll(stub.get(), map.name()), places_before);
+  {
+    grpc::ClientContext get_context;
+    topos::v1::GetMapRequest request;
+    request.set_name(map.name());
+    topos::v1::Map reopened;
+    ASSERT_TRUE(stub->GetMap(&get_context, request, &reopened).ok());
+    EXPECT_EQ(reopened.place_count(), 2);
+    EXPECT_EQ(reopened.frame_count(), static_cast<int64_t>(sent.size()));
+  }
+  topos::v1::OpenSession resume = OpenFor(map.name(), "robot-t");
+  resume.set_resume_token(token);
+  const std::vector<topos::v1::Frame> rest(all.begin() + sent.size(), all.end());
+  SessionResult resumed =
+      RunSessionRetryingAborted(stub.get(), resume, rest, std::chrono::seconds(20));
+  ASSERT_TRUE(resumed.status.ok()) << resumed.status.error_message();
+  const auto& opened = resumed.events.front().session_opened();
+  EXPECT_TRUE(opened.resumed());
+  EXPECT_GE(opened.last_processed_sequence_number(), last_ack);
+  EXPECT_EQ(opened.last_processed_sequence_number(), sent.size()) << "the drain stored them all";
+  // The third place, 8 of its 20 frames streamed before the SIGTERM, is one
+  // place: the drain kept the open place for the resume. (A failed read
+  // during the drain used to be taken for the robot's half-close, which
+  // closed the 8-frame place and discarded it as too short.)
+  EXPECT_EQ(resumed.Count(NavigateEvent::kPlaceDetected), 1);
+  EXPECT_EQ(ListAll(stub.get(), map.name()).size(), 3u);
+}
+
+}  // namespace
+}  // namespace topos::testing
