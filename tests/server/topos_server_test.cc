@@ -390,14 +390,12 @@ TEST_F(ToposServerTest, ResumedSessionSkipsProcessedFramesAndContinuesThePlace) 
   resume.set_resume_token(token);
   // Resend from a little before the cut, as a robot unsure of the last ack.
   std::vector<topos::v1::Frame> rest(frames.begin() + cut - 5, frames.end());
-  SessionResult result;
-  // Up to 5 s: on a loaded 2-core machine the old stream's clean-up (which
-  // stores the session) can take longer than a second.
-  for (int attempt = 0; attempt < 250; ++attempt) {
-    result = RunSession(stub_.get(), resume, rest);
-    if (result.status.error_code() != grpc::StatusCode::ABORTED) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // old stream still closing
-  }
+  // ABORTED means the dropped stream is still storing the session (a synced
+  // write; on a loaded 2-core machine that took over a second, which made a
+  // 1 s retry budget flaky). Retry for up to 30 s of wall time: the checks
+  // below are unchanged, only the wait for the old stream is longer.
+  SessionResult result =
+      RunSessionRetryingAborted(stub_.get(), resume, rest, std::chrono::seconds(30));
   ASSERT_TRUE(result.status.ok()) << result.status.error_message();
   ASSERT_TRUE(result.events.front().has_session_opened());
   EXPECT_TRUE(result.events.front().session_opened().resumed());
