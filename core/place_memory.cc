@@ -10,6 +10,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iterator>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 #include <utility>
 
 #include "Eigen/Core"
@@ -52,6 +55,54 @@ bool PriorityLess(FrameRef a, FrameRef b) {
   const uint64_t pb = Priority(b);
   if (pa != pb) return pa < pb;
   return a.leaf != b.leaf ? a.leaf < b.leaf : a.frame < b.frame;
+}
+
+// The first k of the priority-ordered union of two priority-ordered samples,
+// exactly std::merge(a, b, PriorityLess) cut to k, with each priority hashed
+// once.
+void MergeBottomK(const std::vector<FrameRef>& a, const std::vector<FrameRef>& b, int k,
+                  std::vector<FrameRef>* out) {
+  out->clear();
+  const size_t limit = std::min(static_cast<size_t>(k), a.size() + b.size());
+  size_t i = 0, j = 0;
+  uint64_t pa = i < a.size() ? Priority(a[i]) : 0;
+  uint64_t pb = j < b.size() ? Priority(b[j]) : 0;
+  while (out->size() < limit) {
+    // std::merge takes from b only if b's head is strictly smaller.
+    const bool take_b =
+        i == a.size() ||
+        (j < b.size() &&
+         (pb < pa || (pb == pa && (b[j].leaf != a[i].leaf ? b[j].leaf < a[i].leaf
+                                                          : b[j].frame < a[i].frame))));
+    if (take_b) {
+      out->push_back(b[j]);
+      if (++j < b.size()) pb = Priority(b[j]);
+    } else {
+      out->push_back(a[i]);
+      if (++i < a.size()) pa = Priority(a[i]);
+    }
+  }
+}
+
+// out[i] = float(wa·a[i] + wb·b[i]) with the product wb·b[i] rounded and the
+// other fused (what the compiler emitted for the plain loop on this build, so
+// node means keep their bits), eight values at a time where AVX-512 exists.
+void WeightedMean(std::span<const float> a, double wa, std::span<const float> b, double wb,
+                  float* out) {
+  const size_t n = a.size();
+  size_t i = 0;
+#if defined(__AVX512F__)
+  const __m512d va = _mm512_set1_pd(wa);
+  const __m512d vb = _mm512_set1_pd(wb);
+  for (; i + 8 <= n; i += 8) {
+    const __m512d x = _mm512_cvtps_pd(_mm256_loadu_ps(a.data() + i));
+    const __m512d y = _mm512_cvtps_pd(_mm256_loadu_ps(b.data() + i));
+    _mm256_storeu_ps(out + i, _mm512_cvtpd_ps(_mm512_fmadd_pd(va, x, _mm512_mul_pd(vb, y))));
+  }
+#endif
+  for (; i < n; ++i) {
+    out[i] = static_cast<float>(std::fma(wa, static_cast<double>(a[i]), wb * b[i]));
+  }
 }
 
 std::vector<FrameRef> BottomK(std::vector<FrameRef> refs, int k) {
@@ -506,35 +557,36 @@ void PlaceMemory::RefreshLeafModels(int leaf, const std::vector<int>& changed_su
 
 std::vector<FrameRef> PlaceMemory::DeriveInternal(int key) {
   const auto [left, right] = tree_.Children(key);
+  std::vector<FrameRef> sample;
+  DeriveInternal(key, left, right, &sample);
+  return sample;
+}
+
+void PlaceMemory::DeriveInternal(int key, TreeNode left, TreeNode right,
+                                 std::vector<FrameRef>* sample) {
   InternalNode& node = nodes_[key];
   const int d = options_.descriptor_length;
   const int64_t count_left = FrameCountOf(left);
   const int64_t count_right = FrameCountOf(right);
   node.frame_count = count_left + count_right;
-  const std::span<const float> mean_left = NodeMean(left);
-  const std::span<const float> mean_right = NodeMean(right);
   node.mean.resize(d);
   const double wl = static_cast<double>(count_left) / static_cast<double>(node.frame_count);
   const double wr = static_cast<double>(count_right) / static_cast<double>(node.frame_count);
-  for (int i = 0; i < d; ++i) {
-    node.mean[i] = static_cast<float>(wl * mean_left[i] + wr * mean_right[i]);
-  }
-  const std::vector<FrameRef>& a = SampleOf(left);
-  const std::vector<FrameRef>& b = SampleOf(right);
-  std::vector<FrameRef> sample;
-  sample.reserve(a.size() + b.size());
-  std::merge(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(sample), PriorityLess);
-  if (static_cast<int>(sample.size()) > options_.max_training_vectors) {
-    sample.resize(options_.max_training_vectors);
-  }
-  return sample;
+  WeightedMean(NodeMean(left), wl, NodeMean(right), wr, node.mean.data());
+  MergeBottomK(SampleOf(left), SampleOf(right), options_.max_training_vectors, sample);
 }
 
 bool PlaceMemory::RefreshInternal(int key, bool force) {
-  std::vector<FrameRef> sample = DeriveInternal(key);
+  const auto [left, right] = tree_.Children(key);
+  return RefreshInternal(key, left, right, force);
+}
+
+bool PlaceMemory::RefreshInternal(int key, TreeNode left, TreeNode right, bool force) {
+  std::vector<FrameRef>& sample = scratch_.sample;
+  DeriveInternal(key, left, right, &sample);
   InternalNode& node = nodes_[key];
   if (!force && sample == node.sample) return false;
-  node.sample = std::move(sample);
+  node.sample = sample;
   node.model = Train(node.sample);
   return true;
 }
@@ -586,9 +638,15 @@ Decision PlaceMemory::LearnQuery(const Query& query, std::string_view source) {
   decision.changed_places.push_back(decision.place_id);
   decision.changed_nodes = tree_.AddLeaf(places_[leaf].mean);
   nodes_.resize(tree_.internal_count());
-  // Bottom-up, so each node sees its children's fresh state. A node whose
-  // sample did not change keeps its model: same data, same model.
-  for (int key : decision.changed_nodes) RefreshInternal(key, /*force=*/false);
+  // Bottom-up, so each node sees its children's fresh state; the new leaf
+  // leads exactly these nodes, so each one's right child is the one below it
+  // (PlaceTree::AddLeaf). A node whose sample did not change keeps its
+  // model: same data, same model.
+  const std::vector<int>& path = decision.changed_nodes;
+  for (size_t j = 0; j < path.size(); ++j) {
+    const TreeNode right = j == 0 ? TreeNode::Leaf(leaf) : TreeNode::Internal(path[j - 1]);
+    RefreshInternal(path[j], tree_.LeftChild(path[j]), right, /*force=*/false);
+  }
   index_.Add(places_[leaf].mean);
   return decision;
 }

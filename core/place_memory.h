@@ -244,11 +244,14 @@ class PlaceMemory {
   const std::vector<FrameRef>& SampleOf(TreeNode node) const;
   int64_t FrameCountOf(TreeNode node) const;
   // Recomputes mean and sample of internal node `key`; retrains if the
-  // sample changed (or `force`). Returns true if the model changed.
+  // sample changed (or `force`). Returns true if the model changed. The
+  // second form is given the node's children (tree_.Children(key)).
   bool RefreshInternal(int key, bool force);
+  bool RefreshInternal(int key, TreeNode left, TreeNode right, bool force);
   // Recomputes mean and frame count of internal node `key` from its children
-  // and returns its bottom-K sample (not stored).
+  // and returns (writes) its bottom-K sample (not stored).
   std::vector<FrameRef> DeriveInternal(int key);
+  void DeriveInternal(int key, TreeNode left, TreeNode right, std::vector<FrameRef>* sample);
   // Trains a model on `sample` (counted in training_count()).
   FrameSvm Train(const std::vector<FrameRef>& sample);
   void RefreshLeafModels(int leaf, const std::vector<int>& changed_subplaces, bool force);
@@ -265,6 +268,11 @@ class PlaceMemory {
   PlaceTree tree_;
   CandidateIndex index_;
   int64_t training_count_ = 0;
+  // Learning's reusable buffer; not state.
+  struct Scratch {
+    std::vector<FrameRef> sample;
+  };
+  Scratch scratch_;
 };
 
 }  // namespace topos

@@ -32,25 +32,32 @@ std::vector<int> PlaceTree::AddLeaf(std::span<const float> anchor) {
     std::abort();
   }
   const int n = leaf_count();
-  std::vector<double> distances;
+  std::vector<double>& distances = scratch_.distances;
+  std::vector<SlinkHierarchy::Rewired>& rewired = scratch_.rewired;
   anchors_.SlinkDistanceRow(anchor, slink_.max_finite_height(), &distances);
-  const std::vector<int> old_pointer = slink_.pointer();
-  slink_.Insert(distances);
+  rewired.clear();
+  slink_.InsertInPlace(distances, &rewired);
   anchors_.Add(anchor);
   led_by_.emplace_back();
 
-  std::vector<int> changed;
+  // Take the rewired keys out of their old leaders' lists, one pass per list
+  // (a leader may lose many keys at once). The previous last leaf pointed to
+  // itself and was in no list.
   const std::vector<int>& pointer = slink_.pointer();
-  for (int k = 0; k < n; ++k) {
-    if (pointer[k] != n) continue;
-    changed.push_back(k);
-    // The previous last leaf pointed to itself and was in no list.
-    const int old_leader = old_pointer[k];
-    if (old_leader != k) {
-      std::vector<int>& list = led_by_[old_leader];
-      list.erase(std::find(list.begin(), list.end(), k));
-    }
+  std::sort(rewired.begin(), rewired.end(), [](const auto& a, const auto& b) {
+    return a.old_pointer < b.old_pointer || (a.old_pointer == b.old_pointer && a.point < b.point);
+  });
+  for (size_t i = 0; i < rewired.size(); ++i) {
+    const int old_leader = rewired[i].old_pointer;
+    if (old_leader == rewired[i].point) continue;
+    if (i > 0 && rewired[i - 1].old_pointer == old_leader) continue;
+    std::vector<int>& list = led_by_[old_leader];
+    list.erase(std::remove_if(list.begin(), list.end(), [&](int k) { return pointer[k] == n; }),
+               list.end());
   }
+  std::vector<int> changed;
+  changed.reserve(rewired.size());
+  for (const SlinkHierarchy::Rewired& r : rewired) changed.push_back(r.point);
   std::sort(changed.begin(), changed.end(), [this](int a, int b) { return Before(a, b); });
   led_by_[n] = changed;
   return changed;
@@ -58,7 +65,9 @@ std::vector<int> PlaceTree::AddLeaf(std::span<const float> anchor) {
 
 size_t PlaceTree::MemoryBytes() const {
   size_t bytes = anchors_.MemoryBytes() + slink_.pointer().capacity() * sizeof(int) +
-                 slink_.height().capacity() * sizeof(double);
+                 slink_.height().capacity() * sizeof(double) +
+                 scratch_.distances.capacity() * sizeof(double) +
+                 scratch_.rewired.capacity() * sizeof(SlinkHierarchy::Rewired);
   for (const std::vector<int>& list : led_by_) bytes += sizeof(list) + list.capacity() * sizeof(int);
   return bytes;
 }
@@ -76,9 +85,13 @@ size_t PlaceTree::PositionInLeader(int key) const {
   return static_cast<size_t>(it - list.begin());
 }
 
-std::pair<TreeNode, TreeNode> PlaceTree::Children(int key) const {
+TreeNode PlaceTree::LeftChild(int key) const {
   const std::vector<int>& own = led_by_[key];
-  const TreeNode left = own.empty() ? TreeNode::Leaf(key) : TreeNode::Internal(own.back());
+  return own.empty() ? TreeNode::Leaf(key) : TreeNode::Internal(own.back());
+}
+
+std::pair<TreeNode, TreeNode> PlaceTree::Children(int key) const {
+  const TreeNode left = LeftChild(key);
   const int leader = pointer(key);
   const size_t position = PositionInLeader(key);
   const TreeNode right =

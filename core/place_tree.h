@@ -62,7 +62,9 @@ class PlaceTree {
 
   // Adds a leaf with this anchor (dimension() finite values; CHECK-ed, the
   // caller validates) and returns the keys of the internal nodes that changed
-  // (the new leaf's ancestors), bottom-up (ascending height).
+  // (the new leaf's ancestors), bottom-up (ascending height). For the
+  // returned `changed`, the children of changed[j] are {LeftChild(changed[j]),
+  // changed[j - 1]} (the new leaf for j = 0): the new leaf leads exactly them.
   std::vector<int> AddLeaf(std::span<const float> anchor);
 
   // Root node; a leaf when there is exactly one place. Requires leaf_count() > 0.
@@ -70,6 +72,8 @@ class PlaceTree {
   // The two children of internal node `key`: {the cluster led by leaf key,
   // the cluster of leaf π(key)} just below height(key).
   std::pair<TreeNode, TreeNode> Children(int key) const;
+  // Children(key).first, without the search for the second.
+  TreeNode LeftChild(int key) const;
   // The internal node directly above `node`, or nullopt for the root.
   std::optional<int> Parent(TreeNode node) const;
   // Internal keys from leaf's parent up to the root.
@@ -82,7 +86,8 @@ class PlaceTree {
   int pointer(int key) const { return slink_.pointer()[key]; }
   const SlinkHierarchy& slink() const { return slink_; }
   std::span<const float> anchor(int leaf) const { return anchors_.anchor(leaf); }
-  // Bytes held by the anchors, their sketches and the SLINK arrays.
+  // Bytes held by the anchors, their sketches, the SLINK arrays, the leader
+  // lists and AddLeaf's scratch.
   size_t MemoryBytes() const;
 
   // Rebuilds a tree from saved state: `anchors` holds leaf_count * dimension
@@ -101,6 +106,18 @@ class PlaceTree {
   int dimension_;
   SlinkHierarchy slink_;
   LeafAnchors anchors_;
+  // AddLeaf's O(n) buffers, kept between calls so a learn does not fault in
+  // fresh pages; not state (a copy starts with empty ones).
+  struct Scratch {
+    Scratch() = default;
+    Scratch(const Scratch&) {}
+    Scratch& operator=(const Scratch&) { return *this; }
+    Scratch(Scratch&&) = default;
+    Scratch& operator=(Scratch&&) = default;
+    std::vector<double> distances;
+    std::vector<SlinkHierarchy::Rewired> rewired;
+  };
+  Scratch scratch_;
   // led_by_[p]: the internal keys k with π(k) = p, sorted by Before().
   std::vector<std::vector<int>> led_by_;
 };

@@ -29,6 +29,12 @@ int FindRoot(std::vector<int>& parent, int i) {
 }  // namespace
 
 void SlinkHierarchy::Insert(std::span<const double> distances) {
+  std::vector<double> m(distances.begin(), distances.end());
+  std::vector<Rewired> unused;
+  InsertInPlace(m, &unused);
+}
+
+void SlinkHierarchy::InsertInPlace(std::span<double> distances, std::vector<Rewired>* rewired) {
   const int n = size();
   if (static_cast<int>(distances.size()) != n) {
     std::fprintf(stderr, "SlinkHierarchy::Insert: %zu distances for %d points\n", distances.size(),
@@ -37,7 +43,7 @@ void SlinkHierarchy::Insert(std::span<const double> distances) {
   }
   // m(i): the distance from the new point to the cluster represented by i,
   // as it propagates up the pointer chains (Sibson's M array).
-  std::vector<double> m(distances.begin(), distances.end());
+  const std::span<double> m = distances;
   for (double d : m) {
     if (!(d >= 0) || !std::isfinite(d)) {
       std::fprintf(stderr, "SlinkHierarchy::Insert: distance %g is not finite and >= 0\n", d);
@@ -54,13 +60,18 @@ void SlinkHierarchy::Insert(std::span<const double> distances) {
       if (p < n) m[p] = std::min(m[p], height_[i]);
       height_[i] = m[i];
       pointer_[i] = n;
+      rewired->push_back({i, p});
     } else if (p < n) {
       m[p] = std::min(m[p], m[i]);
     }
   }
   double max_finite = 0.0;
   for (int i = 0; i < n; ++i) {
-    if (height_[i] >= height_[pointer_[i]]) pointer_[i] = n;
+    // Already-rewired points have λ(π(i)) = +inf and are skipped.
+    if (height_[i] >= height_[pointer_[i]]) {
+      rewired->push_back({i, pointer_[i]});
+      pointer_[i] = n;
+    }
     max_finite = std::max(max_finite, height_[i]);
   }
   max_finite_height_ = max_finite;

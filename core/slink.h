@@ -41,6 +41,18 @@ class SlinkHierarchy {
   // CHECK-ed: callers compute them from validated descriptors).
   void Insert(std::span<const double> distances);
 
+  // A point whose pointer became the newly inserted point, and its pointer
+  // before the insertion.
+  struct Rewired {
+    int point;
+    int old_pointer;
+  };
+  // Insert() without its scratch copy: `distances` (size() values, checked
+  // as by Insert) is overwritten. Appends to `rewired` (not cleared) every
+  // point whose pointer is now the new point — exactly those whose pointer
+  // changed — in no particular order.
+  void InsertInPlace(std::span<double> distances, std::vector<Rewired>* rewired);
+
   int size() const { return static_cast<int>(pointer_.size()); }
   const std::vector<int>& pointer() const { return pointer_; }
   const std::vector<double>& height() const { return height_; }

@@ -20,7 +20,8 @@
 // Each benchmark iteration runs a batch of operations (50 recognitions or 20
 // learns), each timed here, so the percentiles have samples even when a
 // 100000-place iteration takes most of --benchmark_min_time.
-// Counters: p50_ms / p99_ms over those per-operation timings; for BM_Learn
+// Counters: p50_ms / p99_ms over those per-operation wall timings and
+// cpu_p50_ms / cpu_p99_ms over their thread CPU times; for BM_Learn
 // also changed_nodes (tree nodes whose SLINK entry changed, i.e. the new
 // leaf's ancestors, refreshed per learn) and trainings (SVMs trained per learn);
 // bytes_per_place = PlaceMemory::MemoryBytes() / N, build_s = fixture build
@@ -35,6 +36,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <ctime>
 #include <limits>
 #include <map>
 #include <memory>
@@ -239,13 +241,38 @@ Fixture& GetFixture(int n) {
   return f;
 }
 
-void ReportPercentiles(benchmark::State& state, std::vector<double> ms) {
-  std::sort(ms.begin(), ms.end());
-  auto at = [&ms](double q) {
-    return ms[std::min(ms.size() - 1, static_cast<size_t>(q * static_cast<double>(ms.size())))];
+// Wall and this thread's CPU time of one operation, in milliseconds.
+class OperationTimer {
+ public:
+  OperationTimer() : wall_(std::chrono::steady_clock::now()), cpu_(ThreadCpuSeconds()) {}
+  double WallMs() const {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall_)
+        .count();
+  }
+  double CpuMs() const { return 1e3 * (ThreadCpuSeconds() - cpu_); }
+
+ private:
+  static double ThreadCpuSeconds() {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+  }
+  std::chrono::steady_clock::time_point wall_;
+  double cpu_;
+};
+
+// p50/p99 of per-operation wall times (p50_ms, p99_ms) and of their CPU
+// times (cpu_p50_ms, cpu_p99_ms: what one core spends, robust to a loaded
+// host where wall time includes waiting for a core).
+void ReportPercentiles(benchmark::State& state, std::vector<double> ms, std::vector<double> cpu) {
+  auto at = [](std::vector<double>& v, double q) {
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
   };
-  state.counters["p50_ms"] = at(0.50);
-  state.counters["p99_ms"] = at(0.99);
+  state.counters["p50_ms"] = at(ms, 0.50);
+  state.counters["p99_ms"] = at(ms, 0.99);
+  state.counters["cpu_p50_ms"] = at(cpu, 0.50);
+  state.counters["cpu_p99_ms"] = at(cpu, 0.99);
 }
 
 void BM_Recognize(benchmark::State& state) {
@@ -258,16 +285,15 @@ void BM_Recognize(benchmark::State& state) {
   std::vector<DetectedPlace> queries;
   for (int q = 0; q < 64; ++q)
     queries.push_back(f.map->Frames((q * 7919) % n, kQueryFrames, 777 + q));
-  std::vector<double> ms;
+  std::vector<double> ms, cpu;
   int recognised = 0;
   size_t next = 0;
   for (auto _ : state) {
     for (int op = 0; op < kRecognizeBatch; ++op) {
-      const auto start = std::chrono::steady_clock::now();
+      const OperationTimer timer;
       absl::StatusOr<Recognition> r = f.memory->Recognize(queries[next++ % queries.size()]);
-      ms.push_back(
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-              .count());
+      cpu.push_back(timer.CpuMs());
+      ms.push_back(timer.WallMs());
       if (!r.ok()) {
         state.SkipWithError(std::string(r.status().message()).c_str());
         return;
@@ -279,7 +305,7 @@ void BM_Recognize(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<int64_t>(ms.size()));
   state.counters["recognised_fraction"] =
       static_cast<double>(recognised) / static_cast<double>(ms.size());
-  ReportPercentiles(state, std::move(ms));
+  ReportPercentiles(state, std::move(ms), std::move(cpu));
   state.counters["bytes_per_place"] = static_cast<double>(f.memory->MemoryBytes()) / n;
   state.counters["build_s"] = f.build_seconds;
 }
@@ -296,7 +322,7 @@ void BM_Learn(benchmark::State& state) {
   PlaceMemory& memory = copy != nullptr ? *copy : *f.memory;
   // New places at fresh positions of a second map of the same area.
   SyntheticMap fresh(64);
-  std::vector<double> ms;
+  std::vector<double> ms, cpu;
   int next = 0;
   int64_t path_nodes = 0;
   const int64_t trainings_before = memory.training_count();
@@ -306,11 +332,10 @@ void BM_Learn(benchmark::State& state) {
       const DetectedPlace place = fresh.Frames(next % 64, kFramesPerPlace, 31 + next);
       ++next;
       state.ResumeTiming();
-      const auto start = std::chrono::steady_clock::now();
+      const OperationTimer timer;
       absl::StatusOr<Decision> d = memory.Learn(place, "bench");
-      ms.push_back(
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-              .count());
+      cpu.push_back(timer.CpuMs());
+      ms.push_back(timer.WallMs());
       if (!d.ok()) {
         state.SkipWithError(std::string(d.status().message()).c_str());
         return;
@@ -324,7 +349,7 @@ void BM_Learn(benchmark::State& state) {
   state.counters["changed_nodes"] = static_cast<double>(path_nodes) / learns;
   state.counters["trainings"] =
       static_cast<double>(memory.training_count() - trainings_before) / learns;
-  ReportPercentiles(state, std::move(ms));
+  ReportPercentiles(state, std::move(ms), std::move(cpu));
   state.counters["bytes_per_place"] = static_cast<double>(memory.MemoryBytes()) / memory.size();
 }
 
