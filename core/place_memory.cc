@@ -591,6 +591,33 @@ bool PlaceMemory::RefreshInternal(int key, TreeNode left, TreeNode right, bool f
   return true;
 }
 
+void PlaceMemory::PrefetchStructs(int key, TreeNode left) const {
+  __builtin_prefetch(&nodes_[key], 1);
+  __builtin_prefetch(left.is_leaf ? static_cast<const void*>(&places_[left.index])
+                                  : static_cast<const void*>(&nodes_[left.index]));
+  if (left.is_leaf) __builtin_prefetch(&leaf_samples_[left.index]);
+}
+
+void PlaceMemory::PrefetchData(int key, TreeNode left) const {
+  auto prefetch_range = [](const void* data, size_t bytes, int write) {
+    const char* p = static_cast<const char*>(data);
+    for (size_t offset = 0; offset < bytes; offset += 64) {
+      if (write) {
+        __builtin_prefetch(p + offset, 1);
+      } else {
+        __builtin_prefetch(p + offset, 0);
+      }
+    }
+  };
+  const std::span<const float> mean = NodeMean(left);
+  prefetch_range(mean.data(), mean.size_bytes(), 0);
+  const std::vector<FrameRef>& sample = SampleOf(left);
+  prefetch_range(sample.data(), sample.size() * sizeof(FrameRef), 0);
+  const InternalNode& node = nodes_[key];
+  prefetch_range(node.mean.data(), node.mean.size() * sizeof(float), 1);
+  prefetch_range(node.sample.data(), node.sample.size() * sizeof(FrameRef), 0);
+}
+
 void PlaceMemory::FreezeScale(const Query& query) {
   if (scale_frozen_) return;
   scale_low_ = query.min_value;
@@ -642,10 +669,24 @@ Decision PlaceMemory::LearnQuery(const Query& query, std::string_view source) {
   // leads exactly these nodes, so each one's right child is the one below it
   // (PlaceTree::AddLeaf). A node whose sample did not change keeps its
   // model: same data, same model.
+  // The path is thousands of nodes long in a 100 000-place tree and each
+  // step reads the other child's mean and sample from a random place in
+  // memory, so the loop is bound by cache misses: the left children are
+  // found in one pass (independent loads overlap) and each step prefetches
+  // the data of the steps ahead.
   const std::vector<int>& path = decision.changed_nodes;
+  std::vector<TreeNode>& lefts = scratch_.lefts;
+  lefts.clear();
+  for (int key : path) lefts.push_back(tree_.LeftChild(key));
+  constexpr size_t kStructsAhead = 8;
+  constexpr size_t kDataAhead = 3;
   for (size_t j = 0; j < path.size(); ++j) {
+    if (j + kStructsAhead < path.size()) {
+      PrefetchStructs(path[j + kStructsAhead], lefts[j + kStructsAhead]);
+    }
+    if (j + kDataAhead < path.size()) PrefetchData(path[j + kDataAhead], lefts[j + kDataAhead]);
     const TreeNode right = j == 0 ? TreeNode::Leaf(leaf) : TreeNode::Internal(path[j - 1]);
-    RefreshInternal(path[j], tree_.LeftChild(path[j]), right, /*force=*/false);
+    RefreshInternal(path[j], lefts[j], right, /*force=*/false);
   }
   index_.Add(places_[leaf].mean);
   return decision;

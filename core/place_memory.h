@@ -252,6 +252,10 @@ class PlaceMemory {
   // and returns (writes) its bottom-K sample (not stored).
   std::vector<FrameRef> DeriveInternal(int key);
   void DeriveInternal(int key, TreeNode left, TreeNode right, std::vector<FrameRef>* sample);
+  // Cache prefetches for a coming RefreshInternal(key, left, ...): the
+  // structs first, their arrays once the structs have arrived.
+  void PrefetchStructs(int key, TreeNode left) const;
+  void PrefetchData(int key, TreeNode left) const;
   // Trains a model on `sample` (counted in training_count()).
   FrameSvm Train(const std::vector<FrameRef>& sample);
   void RefreshLeafModels(int leaf, const std::vector<int>& changed_subplaces, bool force);
@@ -271,6 +275,7 @@ class PlaceMemory {
   // Learning's reusable buffer; not state.
   struct Scratch {
     std::vector<FrameRef> sample;
+    std::vector<TreeNode> lefts;
   };
   Scratch scratch_;
 };
