@@ -320,5 +320,43 @@ TEST(SlinkTest, FromArraysRejectsCorruptArrays) {
   expect_invalid({1, 2, 2}, {1.0, 1.0, kInf}, "not below");
 }
 
+TEST(SlinkTest, InsertInPlaceReportsRewiredPointsAndTheRootHeight) {
+  std::mt19937 rng(17);
+  for (const bool tied : {false, true}) {
+    const Matrix d = tied ? RandomTiedDistances(40, rng) : RandomPointDistances(40, 3, rng);
+    SlinkHierarchy copying, in_place;
+    for (int k = 0; k < 40; ++k) {
+      std::vector<double> row(k);
+      for (int j = 0; j < k; ++j) row[j] = d[k][j];
+      const std::vector<int> before = in_place.pointer();
+      copying.Insert(row);
+      std::vector<SlinkHierarchy::Rewired> rewired = {{-1, -1}};  // appended to, not cleared
+      in_place.InsertInPlace(row, &rewired);
+      ASSERT_EQ(in_place.pointer(), copying.pointer());
+      ASSERT_EQ(in_place.height(), copying.height());
+      ASSERT_EQ(rewired.front().point, -1);
+      std::vector<std::pair<int, int>> expected, got;
+      for (int i = 0; i < k; ++i) {
+        if (in_place.pointer()[i] != before[i]) expected.push_back({i, before[i]});
+      }
+      for (size_t r = 1; r < rewired.size(); ++r) {
+        EXPECT_EQ(in_place.pointer()[rewired[r].point], k);
+        got.push_back({rewired[r].point, rewired[r].old_pointer});
+      }
+      std::sort(got.begin(), got.end());
+      ASSERT_EQ(got, expected) << "insert " << k;
+      double max_finite = 0.0;
+      for (int i = 0; i + 1 < in_place.size(); ++i) {
+        max_finite = std::max(max_finite, in_place.height()[i]);
+      }
+      ASSERT_EQ(in_place.max_finite_height(), max_finite);
+    }
+    absl::StatusOr<SlinkHierarchy> restored =
+        SlinkHierarchy::FromArrays(in_place.pointer(), in_place.height());
+    ASSERT_TRUE(restored.ok());
+    EXPECT_EQ(restored->max_finite_height(), in_place.max_finite_height());
+  }
+}
+
 }  // namespace
 }  // namespace topos
