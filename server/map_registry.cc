@@ -108,10 +108,9 @@ absl::Status MapRegistry::Delete(const std::string& map_id) {
     // The runtime is out of the registry either way, so its watchers would
     // never see another event: end them now.
     runtime->EndWatchers(
-        deleted.ok()
-            ? absl::NotFoundError(absl::StrCat("map maps/", map_id, " was deleted"))
-            : absl::AbortedError(absl::StrCat("map maps/", map_id,
-                                              " is being deleted; watch again if it remains")));
+        deleted.ok() ? absl::NotFoundError(absl::StrCat("map maps/", map_id, " was deleted"))
+                     : absl::AbortedError(absl::StrCat(
+                           "map maps/", map_id, " is being deleted; watch again if it remains")));
   }
   return deleted;
 }

@@ -254,8 +254,7 @@ absl::StatusOr<CommittedDecision> MapRuntime::ObserveAndCommit(const DetectedPla
   return committed;
 }
 
-absl::Status MapRuntime::CommitSession(const SessionWrite& session, int64_t new_frames,
-                                       bool sync) {
+absl::Status MapRuntime::CommitSession(const SessionWrite& session, int64_t new_frames, bool sync) {
   std::unique_lock<std::shared_mutex> lock(mutex_);
   TOPOS_RETURN_IF_ERROR(broken_);
   MapWriteBatch batch;

@@ -171,8 +171,8 @@ absl::Status NavigateReactor::OpenSession(const topos::v1::OpenSession& open,
     std::lock_guard<std::mutex> lock(mutex_);
     robot_slot_ = open.robot_id();
   }
-  absl::StatusOr<std::unique_ptr<NavigationSession>> session = NavigationSession::Open(
-      std::move(runtime), open, env_->limits.session, env_->metrics);
+  absl::StatusOr<std::unique_ptr<NavigationSession>> session =
+      NavigationSession::Open(std::move(runtime), open, env_->limits.session, env_->metrics);
   if (!session.ok()) {
     std::lock_guard<std::mutex> lock(mutex_);
     env_->slots.ReleaseRobot(robot_slot_);

@@ -67,9 +67,8 @@ absl::Status SessionFrames::Join(const std::vector<storage::StoredRecord>& store
     if (record.key.rfind(prefix, 0) != 0 ||
         !absl::SimpleHexAtoi(record.key.substr(prefix.size()), &id) ||
         !frame.ParseFromString(record.value) || frame.frame_id() != id) {
-      return absl::DataLossError(
-          absl::StrCat("stored frame record '", record.key, "' of session ", session_id_,
-                       " is not a frame of that session"));
+      return absl::DataLossError(absl::StrCat("stored frame record '", record.key, "' of session ",
+                                              session_id_, " is not a frame of that session"));
     }
     frames.emplace(id, std::move(frame));
   }
@@ -78,9 +77,9 @@ absl::Status SessionFrames::Join(const std::vector<storage::StoredRecord>& store
     if (frame->values_size() > 0 || !missing.ok()) return;  // old layout: values inline
     auto it = frames.find(frame->frame_id());
     if (it == frames.end()) {
-      missing = absl::DataLossError(absl::StrFormat(
-          "frame %016x of session %s's detector state is not stored", frame->frame_id(),
-          session_id_));
+      missing = absl::DataLossError(
+          absl::StrFormat("frame %016x of session %s's detector state is not stored",
+                          frame->frame_id(), session_id_));
       return;
     }
     *frame->mutable_values() = it->second.values();

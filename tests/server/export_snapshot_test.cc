@@ -127,8 +127,8 @@ TEST_F(ExportSnapshotTest, AStalledExportDoesNotHoldUpALearn) {
   EXPECT_EQ(header.header().map().place_count(), places_before);
 
   // The exporter now reads nothing. Another robot learns a new place.
-  SessionResult learn = RunSession(stub_.get(), OpenFor(map.name(), "robot-b"),
-                                   SyntheticRun({40}, 20, 0, fp, 10000));
+  SessionResult learn =
+      RunSession(stub_.get(), OpenFor(map.name(), "robot-b"), SyntheticRun({40}, 20, 0, fp, 10000));
   ASSERT_TRUE(learn.status.ok()) << learn.status.error_message();
   EXPECT_EQ(learn.Count(NavigateEvent::kPlaceLearned), 1);
 
@@ -168,7 +168,7 @@ TEST_F(ExportSnapshotTest, ExportsDuringLearningAreCompleteMapStates) {
   ASSERT_TRUE(run.status.ok()) << run.status.error_message();
   for (size_t i = 0; i < archives.size(); ++i) {
     SCOPED_TRACE(::testing::Message() << "export " << i << " of " << archives.size() << ", "
-                                    << archives[i].map().place_count() << " places");
+                                      << archives[i].map().place_count() << " places");
     ExpectConsistent(archives[i]);
   }
   // One archive taken while the robot was learning loads as a map.

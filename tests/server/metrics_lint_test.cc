@@ -24,16 +24,14 @@ using topos::v1::NavigateEvent;
 PrometheusLintOptions ToposLintOptions() {
   PrometheusLintOptions options;
   std::set<std::string> codes;
-  for (const char* code :
-       {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-        "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
-        "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
-        "UNAUTHENTICATED"}) {
+  for (const char* code : {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT", "DEADLINE_EXCEEDED",
+                           "NOT_FOUND", "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
+                           "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED",
+                           "INTERNAL", "UNAVAILABLE", "DATA_LOSS", "UNAUTHENTICATED"}) {
     codes.insert(code);
   }
   options.allowed_labels = {
-      {"status",
-       {"first", "coherent", "incoherent", "uninformative", "duplicate", "error"}},
+      {"status", {"first", "coherent", "incoherent", "uninformative", "duplicate", "error"}},
       {"stage", {"decode", "descriptor", "detect", "memory", "persist"}},
       {"result", {"recognized", "learned"}},
       {"method",
@@ -78,8 +76,8 @@ TEST(PrometheusLintTest, EachBrokenRuleIsReported) {
       {"no TYPE", "# HELP topos_a_total A.\ntopos_a_total 1\n", "no # TYPE"},
       {"counter without _total", "# HELP topos_a A.\n# TYPE topos_a counter\ntopos_a 1\n",
        "not _total"},
-      {"gauge with _total", "# HELP topos_a_total A.\n# TYPE topos_a_total gauge\ntopos_a_total 1\n",
-       "only counters"},
+      {"gauge with _total",
+       "# HELP topos_a_total A.\n# TYPE topos_a_total gauge\ntopos_a_total 1\n", "only counters"},
       {"no project prefix", "# HELP frames_total A.\n# TYPE frames_total counter\nframes_total 1\n",
        "does not start with topos_"},
       {"robot id as a label",
@@ -106,8 +104,8 @@ TEST(PrometheusLintTest, EachBrokenRuleIsReported) {
        "# HELP topos_t_seconds T.\n# TYPE topos_t_seconds histogram\n"
        "topos_t_seconds_bucket{le=\"+Inf\"} 1\ntopos_t_seconds_sum 1\n",
        "no _count"},
-      {"a series twice",
-       "# HELP topos_g G.\n# TYPE topos_g gauge\ntopos_g 1\ntopos_g 2\n", "appears twice"},
+      {"a series twice", "# HELP topos_g G.\n# TYPE topos_g gauge\ntopos_g 1\ntopos_g 2\n",
+       "appears twice"},
       {"invalid name", "# HELP topos-g G.\n# TYPE topos-g gauge\ntopos-g 1\n", "invalid name"},
       {"not the format", "topos_g{status=\"x 1\n", "line 1"},
   };
@@ -149,8 +147,7 @@ TEST(MetricsEndpointTest, ScrapedMetricsFollowPrometheusConventions) {
     topos::v1::GetMapRequest request;
     request.set_name("maps/absent");
     topos::v1::Map ignored;
-    EXPECT_EQ(stub->GetMap(&context, request, &ignored).error_code(),
-              grpc::StatusCode::NOT_FOUND);
+    EXPECT_EQ(stub->GetMap(&context, request, &ignored).error_code(), grpc::StatusCode::NOT_FOUND);
   }
 
   // A stream's duration is observed when the server is done with it, just

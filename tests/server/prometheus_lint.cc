@@ -260,7 +260,8 @@ std::vector<std::string> LintPrometheusText(const std::string& text,
     }
     if (family.type == "histogram") {
       bool unit = false;
-      for (const std::string& suffix : options.histogram_units) unit |= absl::EndsWith(name, suffix);
+      for (const std::string& suffix : options.histogram_units)
+        unit |= absl::EndsWith(name, suffix);
       if (!unit) {
         problems.push_back(where + ": a histogram not in base units (" +
                            absl::StrJoin(options.histogram_units, ", ") + ")");

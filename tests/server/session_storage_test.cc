@@ -33,8 +33,8 @@ class SessionStorageTest : public ::testing::Test {
     EXPECT_TRUE(result.status.ok()) << result.status.error_message();
     EXPECT_EQ(result.Count(NavigateEvent::kPlaceLearned), 1);
     const double bytes = MetricValue(*server_, "topos_db_write_bytes_total") - before;
-    std::printf("one place of %d frames: %.0f bytes written, %.0f bytes per frame\n", frames,
-                bytes, bytes / frames);
+    std::printf("one place of %d frames: %.0f bytes written, %.0f bytes per frame\n", frames, bytes,
+                bytes / frames);
     return bytes / frames;
   }
 

@@ -33,8 +33,8 @@ constexpr int kDrainGraceMs = 1500;
 // grpc.health.v1.Health/Check for service "": "SERVING", "NOT_SERVING", or
 // "RPC <code>" when the call itself fails (e.g. the port is closed).
 std::string Health(int port) {
-  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
-                                     grpc::InsecureChannelCredentials());
+  auto channel =
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
   grpc::GenericStub generic(channel);
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(500));
@@ -91,10 +91,9 @@ class SigtermDrainTest : public ::testing::Test {
     }
   }
   std::unique_ptr<ServerProcess> StartServer(const std::string& data_dir) {
-    auto server =
-        ServerProcess::Start(ServerBinaryPath(), data_dir,
-                             {"--worker-threads", "2", "--drain-grace-ms",
-                              std::to_string(kDrainGraceMs)});
+    auto server = ServerProcess::Start(
+        ServerBinaryPath(), data_dir,
+        {"--worker-threads", "2", "--drain-grace-ms", std::to_string(kDrainGraceMs)});
     EXPECT_TRUE(server.ok()) << server.status();
     return server.ok() ? *std::move(server) : nullptr;
   }

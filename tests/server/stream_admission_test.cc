@@ -89,8 +89,7 @@ TEST_F(StreamAdmissionTest, InvalidHeadersNeitherTakeNorLeakARobotsSlots) {
   std::vector<SessionResult> results(headers.size());
   std::vector<std::thread> threads;
   for (size_t i = 0; i < headers.size(); ++i) {
-    threads.emplace_back(
-        [&, i] { results[i] = RunSession(stub_.get(), headers[i].first, {}); });
+    threads.emplace_back([&, i] { results[i] = RunSession(stub_.get(), headers[i].first, {}); });
   }
   for (auto& thread : threads) thread.join();
   for (size_t i = 0; i < headers.size(); ++i) {
@@ -113,8 +112,7 @@ TEST_F(StreamAdmissionTest, InvalidHeadersNeitherTakeNorLeakARobotsSlots) {
   for (int i = 0; i < 20; ++i) {
     topos::v1::OpenSession forged = OpenFor(map_.name(), "robot-1");
     forged.set_resume_token("0123456789abcdef.forged");
-    EXPECT_EQ(RunSession(stub_.get(), forged, {}).status.error_code(),
-              grpc::StatusCode::NOT_FOUND);
+    EXPECT_EQ(RunSession(stub_.get(), forged, {}).status.error_code(), grpc::StatusCode::NOT_FOUND);
   }
   for (const auto& [header, code] : InvalidHeaders("robot-1")) {
     EXPECT_EQ(RunSession(stub_.get(), header, {}).status.error_code(), code);

@@ -104,8 +104,7 @@ int CountIn(const std::vector<NavigateEvent>& events, NavigateEvent::EventCase k
 
 TEST_F(WatchMapTest, FrameResultsReachOnlyTheWatchersThatAskForThem) {
   const topos::v1::Map map = CreateTestMap(stub_.get(), "frames");
-  std::vector<topos::v1::Frame> frames =
-      SyntheticRun({0, 1}, 20, 6, map.descriptor_fingerprint());
+  std::vector<topos::v1::Frame> frames = SyntheticRun({0, 1}, 20, 6, map.descriptor_fingerprint());
   topos::v1::Frame bad;
   bad.set_sequence_number(frames.size() + 1);
   frames.push_back(bad);  // no content: one FrameError
