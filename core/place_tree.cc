@@ -34,7 +34,8 @@ std::vector<int> PlaceTree::AddLeaf(std::span<const float> anchor) {
   const int n = leaf_count();
   std::vector<double>& distances = scratch_.distances;
   std::vector<SlinkHierarchy::Rewired>& rewired = scratch_.rewired;
-  anchors_.SlinkDistanceRow(anchor, slink_.max_finite_height(), &distances);
+  last_exact_distances_ =
+      anchors_.SlinkDistanceRow(anchor, slink_.max_finite_height(), &distances);
   rewired.clear();
   slink_.InsertInPlace(distances, &rewired);
   anchors_.Add(anchor);

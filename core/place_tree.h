@@ -86,6 +86,9 @@ class PlaceTree {
   int pointer(int key) const { return slink_.pointer()[key]; }
   const SlinkHierarchy& slink() const { return slink_; }
   std::span<const float> anchor(int leaf) const { return anchors_.anchor(leaf); }
+  // How many exact anchor distances the last AddLeaf computed (the rest of
+  // its row were lower bounds; see LeafAnchors::SlinkDistanceRow).
+  int last_exact_distances() const { return last_exact_distances_; }
   // Bytes held by the anchors, their sketches, the SLINK arrays, the leader
   // lists and AddLeaf's scratch.
   size_t MemoryBytes() const;
@@ -118,6 +121,7 @@ class PlaceTree {
     std::vector<SlinkHierarchy::Rewired> rewired;
   };
   Scratch scratch_;
+  int last_exact_distances_ = 0;
   // led_by_[p]: the internal keys k with π(k) = p, sorted by Before().
   std::vector<std::vector<int>> led_by_;
 };

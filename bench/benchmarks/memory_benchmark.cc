@@ -23,7 +23,9 @@
 // Counters: p50_ms / p99_ms over those per-operation wall timings and
 // cpu_p50_ms / cpu_p99_ms over their thread CPU times; for BM_Learn
 // also changed_nodes (tree nodes whose SLINK entry changed, i.e. the new
-// leaf's ancestors, refreshed per learn) and trainings (SVMs trained per learn);
+// leaf's ancestors, refreshed per learn), exact_distances (anchor distances
+// SLINK needed exactly, per learn; the rest were lower bounds) and trainings
+// (SVMs trained per learn);
 // bytes_per_place = PlaceMemory::MemoryBytes() / N, build_s = fixture build
 // time. BM_Learn learns into a copy of the fixture (the shared 100000 fixture
 // itself at N = 100000, growing it by at most 0.05%).
@@ -325,6 +327,7 @@ void BM_Learn(benchmark::State& state) {
   std::vector<double> ms, cpu;
   int next = 0;
   int64_t path_nodes = 0;
+  int64_t exact_distances = 0;
   const int64_t trainings_before = memory.training_count();
   for (auto _ : state) {
     for (int op = 0; op < kLearnBatch; ++op) {
@@ -341,12 +344,14 @@ void BM_Learn(benchmark::State& state) {
         return;
       }
       path_nodes += static_cast<int64_t>(d->changed_nodes.size());
+      exact_distances += memory.tree().last_exact_distances();
       benchmark::DoNotOptimize(d);
     }
   }
   state.SetItemsProcessed(static_cast<int64_t>(ms.size()));
   const double learns = static_cast<double>(ms.size());
   state.counters["changed_nodes"] = static_cast<double>(path_nodes) / learns;
+  state.counters["exact_distances"] = static_cast<double>(exact_distances) / learns;
   state.counters["trainings"] =
       static_cast<double>(memory.training_count() - trainings_before) / learns;
   ReportPercentiles(state, std::move(ms), std::move(cpu));
