@@ -147,8 +147,8 @@ int LeafAnchors::SlinkDistanceRow(std::span<const float> x, double max_finite_he
   const double t = std::max(max_finite_height, nearest_distance);
   const double absolute_margin =
       4.0 * std::sqrt(static_cast<double>(kSketchSize)) * max_abs * kFloatEpsilon;
-  const double skip_above = (t * (1.0 + kRelativeMargin) + absolute_margin) /
-                            (1.0 - kBoundRelativeMargin);
+  const double skip_above =
+      (t * (1.0 + kRelativeMargin) + absolute_margin) / (1.0 - kBoundRelativeMargin);
   const double skip_above2 = skip_above * skip_above;
 
   // Pass 2: exact distances where they can matter, the bound elsewhere.

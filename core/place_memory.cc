@@ -72,8 +72,8 @@ void MergeBottomK(const std::vector<FrameRef>& a, const std::vector<FrameRef>& b
     const bool take_b =
         i == a.size() ||
         (j < b.size() &&
-         (pb < pa || (pb == pa && (b[j].leaf != a[i].leaf ? b[j].leaf < a[i].leaf
-                                                          : b[j].frame < a[i].frame))));
+         (pb < pa || (pb == pa &&
+                      (b[j].leaf != a[i].leaf ? b[j].leaf < a[i].leaf : b[j].frame < a[i].frame))));
     if (take_b) {
       out->push_back(b[j]);
       if (++j < b.size()) pb = Priority(b[j]);

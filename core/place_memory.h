@@ -39,6 +39,11 @@
 //    (g > τ_r at the leaf and each ancestor, and each beats its sibling). The
 //    best confirmed leaf wins. Up to exact_walk_max_places places, behaviour
 //    is exactly the thesis walk.
+//  * Learning cost: the tree insertion computes only the exact distances
+//    that can change the hierarchy (core/leaf_anchors.h), then every ancestor
+//    of the new leaf gets its mean and sample refreshed (single-linkage trees
+//    are deep: ~2 200 ancestors at 100 000 places) and those whose sample
+//    changed retrain — usually ~15, rarely hundreds (the tail of learn time).
 //
 // Determinism: the same options and the same sequence of calls give the same
 // tree, models, decisions and ToProto() bytes (no clocks, no global RNG).

@@ -34,8 +34,7 @@ std::vector<int> PlaceTree::AddLeaf(std::span<const float> anchor) {
   const int n = leaf_count();
   std::vector<double>& distances = scratch_.distances;
   std::vector<SlinkHierarchy::Rewired>& rewired = scratch_.rewired;
-  last_exact_distances_ =
-      anchors_.SlinkDistanceRow(anchor, slink_.max_finite_height(), &distances);
+  last_exact_distances_ = anchors_.SlinkDistanceRow(anchor, slink_.max_finite_height(), &distances);
   rewired.clear();
   slink_.InsertInPlace(distances, &rewired);
   anchors_.Add(anchor);
@@ -69,7 +68,8 @@ size_t PlaceTree::MemoryBytes() const {
                  slink_.height().capacity() * sizeof(double) +
                  scratch_.distances.capacity() * sizeof(double) +
                  scratch_.rewired.capacity() * sizeof(SlinkHierarchy::Rewired);
-  for (const std::vector<int>& list : led_by_) bytes += sizeof(list) + list.capacity() * sizeof(int);
+  for (const std::vector<int>& list : led_by_)
+    bytes += sizeof(list) + list.capacity() * sizeof(int);
   return bytes;
 }
 

@@ -147,8 +147,8 @@ TEST(LeafAnchorsTest, DenseMapsArePrunedAndStillExact) {
     const float a = u(rng), b = u(rng);
     std::vector<float> x(dim);
     for (int i = 0; i < dim; ++i) {
-      x[i] = 10.0f + 3.0f * std::sin(0.05f * i) + 3.0f * (a * std::sin(0.031f * i + 0.3f) +
-                                                         b * std::cos(0.017f * i + 1.1f));
+      x[i] = 10.0f + 3.0f * std::sin(0.05f * i) +
+             3.0f * (a * std::sin(0.031f * i + 0.3f) + b * std::cos(0.017f * i + 1.1f));
     }
     if (p % 50 == 7) x = points[p / 2];  // exact duplicates: zero distances and ties
     points.push_back(std::move(x));
