@@ -81,7 +81,7 @@ struct Args {
   bool no_subplaces = false;
   bool have_tau_r = false;
   double tau_r = 0;
-  std::string config = "thesis";
+  std::string config = "default";
   std::string baselines = "thumbnail,orb";
   bool json = false;
   bool retrieval_only = false;

@@ -73,6 +73,14 @@ uint64_t Fingerprint(const BubbleDescriptorOptions& options, const FilterBank& b
   h.Int(options.val_upper);
   h.Int(options.sat_lower);
   h.Int(static_cast<int>(options.single_channel_hue));
+  // Hashed only when on, so the thesis descriptor keeps its fingerprint.
+  if (options.gradient_block) {
+    h.String("gradient_block");
+    h.Int(GradientBlock::kWidth);
+    h.Int(GradientBlock::kHeight);
+    h.Int(GradientBlock::kCellSize);
+    h.Int(GradientBlock::kBins);
+  }
   h.Int(bank.size());
   for (const SpatialFilter& filter : bank.filters()) {
     h.String(filter.name);
@@ -350,7 +358,7 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
   TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<const PanTiltTable> table,
                          tables_.Get(width, height, FocalLengthForWidth(width)));
   FrameFeatures features;
-  features.descriptor.assign(kBubbleDescriptorLength, 0.0f);
+  features.descriptor.assign(length(), 0.0f);
   thread_local Scratch scratch;
   try {
     cv::Mat grey = illuminated;
@@ -376,6 +384,12 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
     if (features.has_hue) {
       ComputeBubbleInvariants(table->basis, HueCellMeans(hue_source, options_, *table, scratch),
                               features.descriptor.data() + kHueBlockBegin);
+    }
+
+    if (options_.gradient_block) {
+      TOPOS_RETURN_IF_ERROR(gradient_block_.Compute(
+          illuminated, std::span<float>(features.descriptor.data() + kGradientBlockBegin,
+                                        kGradientBlockLength)));
     }
 
     const Eigen::MatrixXd value_means = ValueCellMeans(working_frame, *table);

@@ -19,7 +19,10 @@
 //   4. The 10 x 10 pan-rotation invariants of each bubble
 //      (core/bubble_invariants.h): descriptor values 0..499 are the filter
 //      bubbles in bank order, 500..599 the hue bubble, each block indexed
-//      10 * h_pan + h_tilt. The length is 600 whatever the options.
+//      10 * h_pan + h_tilt.
+//   5. With `gradient_block`, values 600..1355 are the gradient-orientation
+//      block of the illuminated frame (core/gradient_block.h). The length is
+//      600 without it, 1356 with it, whatever the other options.
 //
 // Hue code, from the 8-bit HSV (H 0..179, S and V 0..255) of the image the
 // hue is taken from, as the original's dead gating loop intended
@@ -58,6 +61,7 @@
 #include "core/descriptor_extractor.h"
 #include "core/filter_bank.h"
 #include "core/frame_features.h"
+#include "core/gradient_block.h"
 #include "core/illumination.h"
 #include "core/pan_tilt_table.h"
 #include "opencv2/core.hpp"
@@ -90,6 +94,11 @@ struct BubbleDescriptorOptions {
 
   SingleChannelHue single_channel_hue = SingleChannelHue::kFrameHue;
 
+  // Append the gradient-orientation block (a Topos extension; off = the
+  // thesis's descriptor). The map defaults (core/pipeline_options.h) turn it
+  // on: it is what makes recognition survive day -> night.
+  bool gradient_block = false;
+
   // OK, or INVALID_ARGUMENT naming the offending field.
   absl::Status Validate() const;
 };
@@ -101,7 +110,9 @@ class BubbleDescriptor final : public DescriptorExtractor {
       const BubbleDescriptorOptions& options);
 
   std::string name() const override { return "bubble"; }
-  int length() const override { return kBubbleDescriptorLength; }
+  int length() const override {
+    return options_.gradient_block ? kExtendedDescriptorLength : kBubbleDescriptorLength;
+  }
   // FNV-1a 64 over an algorithm version, every option (illumination
   // included), the working geometry and every filter coefficient.
   uint64_t fingerprint() const override { return fingerprint_; }
@@ -135,6 +146,7 @@ class BubbleDescriptor final : public DescriptorExtractor {
   const BubbleDescriptorOptions options_;
   const FilterBank filter_bank_;
   const uint64_t fingerprint_;
+  const GradientBlock gradient_block_;
   PanTiltTableCache tables_;
 };
 

@@ -20,10 +20,16 @@ inline constexpr int kIntensityBlockLength = kBubbleFilterCount * kBubbleBlockLe
 inline constexpr int kHueBlockBegin = kIntensityBlockLength;                           // 500
 inline constexpr int kHueBlockLength = kBubbleBlockLength;                             // 100
 inline constexpr int kBubbleDescriptorLength = kIntensityBlockLength + kHueBlockLength;  // 600
+// With BubbleDescriptorOptions::gradient_block (core/gradient_block.h), the
+// 756 gradient-orientation values follow the bubbles.
+inline constexpr int kGradientBlockBegin = kBubbleDescriptorLength;  // 600
+inline constexpr int kGradientBlockLength = 756;
+inline constexpr int kExtendedDescriptorLength = kGradientBlockBegin + kGradientBlockLength;  // 1356
 
 struct FrameFeatures {
-  // The holistic descriptor; kBubbleDescriptorLength values for the bubble
-  // descriptor. Every value is finite and >= 0 (log1p of an energy).
+  // The holistic descriptor: kBubbleDescriptorLength values for the bubble
+  // descriptor, kExtendedDescriptorLength with its gradient block. Every
+  // value is finite and >= 0.
   std::vector<float> descriptor;
   // Informativeness statistics (thesis eq. 1.1): mean and population
   // variance of the frame's value channel V / 255, over the bubble cells.

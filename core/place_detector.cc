@@ -63,6 +63,18 @@ absl::Status PlaceDetectorOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("chi_square_epsilon = ", chi_square_epsilon, ", must be finite and > 0"));
   }
+  if (descriptor_length < kBubbleDescriptorLength) {
+    return absl::InvalidArgumentError(absl::StrCat("descriptor_length = ", descriptor_length,
+                                                   ", must be >= ", kBubbleDescriptorLength));
+  }
+  if (place_view_begin < 0 || place_view_length < 0 ||
+      place_view_begin >= descriptor_length ||
+      place_view_length > descriptor_length - place_view_begin) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "place view [", place_view_begin, ", +", place_view_length,
+        ") (place_view_begin, place_view_length) must lie inside the descriptor of ",
+        descriptor_length, " values"));
+  }
   return absl::OkStatus();
 }
 
@@ -91,9 +103,10 @@ absl::Status PlaceDetector::ValidateFrame(uint64_t frame_id, const FrameFeatures
                                                    " is not above the last frame id ",
                                                    *last_frame_id_, " (ids must increase)"));
   }
-  if (features.descriptor.size() != static_cast<size_t>(kBubbleDescriptorLength)) {
+  if (features.descriptor.size() != static_cast<size_t>(options_.descriptor_length)) {
     return absl::InvalidArgumentError(absl::StrCat("descriptor has ", features.descriptor.size(),
-                                                   " values, expected ", kBubbleDescriptorLength));
+                                                   " values, expected ",
+                                                   options_.descriptor_length));
   }
   for (size_t i = 0; i < features.descriptor.size(); ++i) {
     const float v = features.descriptor[i];
@@ -111,6 +124,11 @@ absl::Status PlaceDetector::ValidateFrame(uint64_t frame_id, const FrameFeatures
         absl::StrCat("value_variance = ", features.value_variance, ", must be finite"));
   }
   return absl::OkStatus();
+}
+
+std::vector<float> PlaceDetector::PlaceView(const std::vector<float>& descriptor) const {
+  const auto begin = descriptor.begin() + options_.place_view_begin;
+  return std::vector<float>(begin, begin + options_.place_view_size());
 }
 
 void PlaceDetector::AppendToPlace(HeldFrame frame) {
@@ -192,7 +210,7 @@ absl::StatusOr<FrameResult> PlaceDetector::Push(uint64_t frame_id, const FrameFe
     }
     previous_ = HeldFrame{frame_id, features.descriptor};
     previous_has_hue_ = features.has_hue;
-    HeldFrame frame{frame_id, features.descriptor};
+    HeldFrame frame{frame_id, PlaceView(features.descriptor)};
 
     if (coherent) {
       if (!window_.has_value()) {  // rule 4

@@ -18,7 +18,7 @@
 //   reservoir R  coherent frames that arrived after W.end.
 //
 // Rules, per frame:
-//   1. Bad input (descriptor length != 600, a NaN/Inf/negative value, a
+//   1. Bad input (descriptor length != descriptor_length, a NaN/Inf/negative value, a
 //      non-finite value_mean/value_variance, frame id not above the last one)
 //      is refused with INVALID_ARGUMENT and changes nothing.
 //   2. Uninformative: never a member of a place, never `prev`. No window:
@@ -39,7 +39,8 @@
 //      W.end = k; R then this frame join W's frames. An incoherent frame is
 //      never appended to a place directly.
 //   8. Closing a place: at least τ_p frames -> emitted as a DetectedPlace
-//      (frame ids, descriptors, mean, subplaces of core/subplaces.h with τ_d);
+//      (frame ids, descriptors, mean, subplaces of core/subplaces.h with τ_d;
+//      descriptors, mean and subplaces are of the place view, below);
 //      fewer -> discarded, and FrameResult::discarded_place_frames says how
 //      many frames were lost.
 //   9. Finish(): the current place closes by rule 8; an open window and its
@@ -122,6 +123,23 @@ struct PlaceDetectorOptions {
   // ε of the χ² denominator. Finite, > 0.
   double chi_square_epsilon = kDefaultChiSquareEpsilon;
 
+  // Values every frame's descriptor must have: kBubbleDescriptorLength, or
+  // more when the descriptor has blocks after the bubbles (the gradient
+  // block). >= kBubbleDescriptorLength, since coherency reads the bubbles.
+  int descriptor_length = kBubbleDescriptorLength;
+  // The place view: the values [place_view_begin, place_view_begin +
+  // place_view_size()) of each frame are what a detected place carries (its
+  // descriptors, mean and subplaces) and hence what the place memory learns
+  // and recognises. Coherency always uses the intensity and hue blocks.
+  // place_view_length 0 = to the end of the descriptor. The thesis: the
+  // whole bubble descriptor; the map defaults: the gradient block
+  // (core/pipeline_options.h).
+  int place_view_begin = 0;
+  int place_view_length = 0;
+  int place_view_size() const {
+    return place_view_length > 0 ? place_view_length : descriptor_length - place_view_begin;
+  }
+
   // OK, or INVALID_ARGUMENT naming the first offending field.
   absl::Status Validate() const;
 };
@@ -196,7 +214,8 @@ class PlaceDetector {
   uint64_t noisy_windows() const { return noisy_windows_; }
 
  private:
-  // An informative frame held by the detector.
+  // An informative frame held by the detector: the place view of its
+  // descriptor (`previous_`: the whole descriptor).
   struct HeldFrame {
     uint64_t frame_id = 0;
     std::vector<float> descriptor;
@@ -210,6 +229,8 @@ class PlaceDetector {
   explicit PlaceDetector(const PlaceDetectorOptions& options) : options_(options) {}
 
   absl::Status ValidateFrame(uint64_t frame_id, const FrameFeatures& features) const;
+  // The place view of a frame's descriptor (a copy).
+  std::vector<float> PlaceView(const std::vector<float>& descriptor) const;
   void AppendToPlace(HeldFrame frame);
   // Moves the reservoir, in order, to the end of `out`.
   void DrainReservoirInto(std::vector<HeldFrame>* out);

@@ -27,10 +27,11 @@ void WriteFrame(uint64_t frame_id, const std::vector<float>& descriptor, v1::Det
   out->mutable_values()->Assign(descriptor.begin(), descriptor.end());
 }
 
-absl::Status CheckDescriptor(const std::string& field, const v1::DetectorFrame& frame) {
-  if (frame.values_size() != kBubbleDescriptorLength) {
+absl::Status CheckDescriptor(const std::string& field, const v1::DetectorFrame& frame,
+                             int expected_length) {
+  if (frame.values_size() != expected_length) {
     return absl::InvalidArgumentError(absl::StrCat(field, ".descriptor has ", frame.values_size(),
-                                                   " values, expected ", kBubbleDescriptorLength));
+                                                   " values, expected ", expected_length));
   }
   for (int i = 0; i < frame.values_size(); ++i) {
     const float v = frame.values(i);
@@ -46,10 +47,10 @@ absl::Status CheckDescriptor(const std::string& field, const v1::DetectorFrame& 
 // increasing sequence whose last id is *last_id (nullopt: none yet).
 absl::Status CheckFrameList(const char* name,
                             const google::protobuf::RepeatedPtrField<v1::DetectorFrame>& list,
-                            std::optional<uint64_t>* last_id) {
+                            int expected_length, std::optional<uint64_t>* last_id) {
   for (int i = 0; i < list.size(); ++i) {
     const std::string field = absl::StrCat(name, "[", i, "]");
-    TOPOS_RETURN_IF_ERROR(CheckDescriptor(field, list[i]));
+    TOPOS_RETURN_IF_ERROR(CheckDescriptor(field, list[i], expected_length));
     if (last_id->has_value() && list[i].frame_id() <= **last_id) {
       return absl::InvalidArgumentError(absl::StrCat(field, ".frame_id = ", list[i].frame_id(),
                                                      " is not above the preceding held frame id ",
@@ -105,12 +106,15 @@ absl::StatusOr<PlaceDetector> PlaceDetector::FromProto(const PlaceDetectorOption
         absl::StrCat("format_version = ", state.format_version(), ", expected ", kFormatVersion));
   }
   // Held frames, in stream order: place, window, reservoir; then previous.
+  // Held frames carry the place view, `previous` the whole descriptor.
+  const int held_length = options.place_view_size();
   std::optional<uint64_t> last_held_id;
-  TOPOS_RETURN_IF_ERROR(CheckFrameList("place_frames", state.place_frames(), &last_held_id));
+  TOPOS_RETURN_IF_ERROR(CheckFrameList("place_frames", state.place_frames(), held_length, &last_held_id));
   if (state.has_window()) {
-    TOPOS_RETURN_IF_ERROR(CheckFrameList("window.frames", state.window().frames(), &last_held_id));
+    TOPOS_RETURN_IF_ERROR(CheckFrameList("window.frames", state.window().frames(), held_length,
+                                         &last_held_id));
   }
-  TOPOS_RETURN_IF_ERROR(CheckFrameList("reservoir", state.reservoir(), &last_held_id));
+  TOPOS_RETURN_IF_ERROR(CheckFrameList("reservoir", state.reservoir(), held_length, &last_held_id));
 
   const uint64_t held = static_cast<uint64_t>(state.place_frames_size()) +
                         (state.has_window() ? state.window().frames_size() : 0) +
@@ -129,7 +133,7 @@ absl::StatusOr<PlaceDetector> PlaceDetector::FromProto(const PlaceDetectorOption
     return absl::InvalidArgumentError("reservoir holds frames but no window is open");
   }
   if (state.has_previous()) {
-    TOPOS_RETURN_IF_ERROR(CheckDescriptor("previous", state.previous()));
+    TOPOS_RETURN_IF_ERROR(CheckDescriptor("previous", state.previous(), options.descriptor_length));
     if (last_held_id.has_value() && state.previous().frame_id() < *last_held_id) {
       return absl::InvalidArgumentError(
           absl::StrCat("previous.frame_id = ", state.previous().frame_id(),

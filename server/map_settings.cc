@@ -57,7 +57,11 @@ absl::Status Section(const absl::Status& status, const std::string& section) {
 }  // namespace
 
 absl::StatusOr<MapSettings> ResolveMapConfig(const topos::v1::MapConfig& config) {
-  MapSettings settings;
+  MapSettings settings = DefaultPipelineOptions();
+  if (config.descriptor_config().has_gradient_block()) {
+    settings.descriptor.gradient_block = config.descriptor_config().gradient_block();
+  }
+  settings.DeriveLengths();
   const topos::v1::IlluminationConfig& ill = config.illumination();
   absl::StatusOr<topos::IlluminationMethod> method = FromProto(ill.method());
   if (!method.ok()) return method.status();
@@ -110,11 +114,13 @@ absl::StatusOr<MapSettings> ResolveMapConfig(const topos::v1::MapConfig& config)
   if (mem.has_svm_nu()) m.svm.nu = mem.svm_nu();
   if (mem.has_svm_gamma()) m.svm.gamma = mem.svm_gamma();
   if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
+  if (absl::Status s = settings.Validate(); !s.ok()) return Section(s, "map.config");
   return settings;
 }
 
 topos::v1::MapConfig ResolvedConfig(const MapSettings& settings) {
   topos::v1::MapConfig config;
+  config.mutable_descriptor_config()->set_gradient_block(settings.descriptor.gradient_block);
   const IlluminationOptions& io = settings.descriptor.illumination;
   topos::v1::IlluminationConfig* ill = config.mutable_illumination();
   ill->set_method(ToProto(io.method));

@@ -1,24 +1,18 @@
 // MapSettings: a map's topos.v1.MapConfig resolved into the core options it
-// stands for (descriptor, detector, memory), with the thesis defaults for
-// every unset field.
+// stands for (descriptor, detector, memory), with the map defaults of
+// core/pipeline_options.h for every unset field.
 //
 // Pure functions over value types; thread-safe.
 #ifndef TOPOS_SERVER_MAP_SETTINGS_H_
 #define TOPOS_SERVER_MAP_SETTINGS_H_
 
 #include "absl/status/statusor.h"
-#include "core/bubble_descriptor.h"
-#include "core/place_detector.h"
-#include "core/place_memory.h"
+#include "core/pipeline_options.h"
 #include "topos/v1/map.pb.h"
 
 namespace topos::server {
 
-struct MapSettings {
-  BubbleDescriptorOptions descriptor;
-  PlaceDetectorOptions detector;
-  PlaceMemoryOptions memory;
-};
+using MapSettings = topos::PipelineOptions;
 
 // Resolves and validates `config`. INVALID_ARGUMENT naming the offending
 // field under "map.config." (e.g. "map.config.detector.min_place_frames").

@@ -123,7 +123,10 @@ grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* c
                              DescribeFrame(request->frames(i), runtime->extractor(), env_->decoder,
                                            absl::StrCat("frames[", i, "]"), env_->metrics));
       ids.push_back(request->frames(i).sequence_number());
-      descriptors.push_back(std::move(features.descriptor));
+      // The memory holds the detector's place view of each frame.
+      const PlaceDetectorOptions& detector = runtime->settings().detector;
+      const auto view = features.descriptor.begin() + detector.place_view_begin;
+      descriptors.emplace_back(view, view + detector.place_view_size());
     }
     TOPOS_ASSIGN_OR_RETURN(
         DetectedPlace place,

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <span>
 #include <tuple>
 #include <utility>
 
@@ -12,17 +13,22 @@
 #include "core/candidate_index.h"
 #include "core/chi_square.h"
 #include "core/descriptor_normalizer.h"
+#include "core/pipeline_options.h"
 #include "core/status_macros.h"
 
 namespace topos::bench {
 namespace {
 
-// Pearson distance 1 - ρ between two descriptors.
+// Pearson distance 1 - ρ over the values [begin, begin + length) of each
+// descriptor (the place memory's ρ when that range is the place view).
 cv::Mat PearsonDistances(const std::vector<FrameFeatures>& queries,
-                         const std::vector<FrameFeatures>& references) {
+                         const std::vector<FrameFeatures>& references, int begin, int length) {
+  auto view = [&](const FrameFeatures& f) {
+    return std::span<const float>(f.descriptor).subspan(begin, length);
+  };
   std::vector<std::vector<double>> zq, zr;
-  for (const auto& f : queries) zq.push_back(StandardizeForCorrelation(f.descriptor));
-  for (const auto& f : references) zr.push_back(StandardizeForCorrelation(f.descriptor));
+  for (const auto& f : queries) zq.push_back(StandardizeForCorrelation(view(f)));
+  for (const auto& f : references) zr.push_back(StandardizeForCorrelation(view(f)));
   cv::Mat d(static_cast<int>(zq.size()), static_cast<int>(zr.size()), CV_32F);
   for (size_t q = 0; q < zq.size(); ++q) {
     for (size_t r = 0; r < zr.size(); ++r) {
@@ -33,13 +39,18 @@ cv::Mat PearsonDistances(const std::vector<FrameFeatures>& queries,
   return d;
 }
 
+// The 600 bubble values (without a gradient block after them).
+std::span<const float> BubbleValues(const FrameFeatures& f) {
+  return std::span<const float>(f.descriptor).first(kBubbleDescriptorLength);
+}
+
 cv::Mat ChiSquareDistances(const std::vector<FrameFeatures>& queries,
                            const std::vector<FrameFeatures>& references) {
   cv::Mat d(static_cast<int>(queries.size()), static_cast<int>(references.size()), CV_32F);
   for (size_t q = 0; q < queries.size(); ++q) {
     for (size_t r = 0; r < references.size(); ++r) {
       d.at<float>(static_cast<int>(q), static_cast<int>(r)) =
-          static_cast<float>(ChiSquareDistance(queries[q].descriptor, references[r].descriptor));
+          static_cast<float>(ChiSquareDistance(BubbleValues(queries[q]), BubbleValues(references[r])));
     }
   }
   return d;
@@ -165,8 +176,16 @@ absl::StatusOr<std::vector<std::pair<std::string, cv::Mat>>> RetrievalMatrices(
     const TraversalFeatures& qry, const TraversalFeatures& ref, const EvaluationConfig& config,
     bool full) {
   std::vector<std::pair<std::string, cv::Mat>> matrices;
+  // First: the place view under the memory's ρ, i.e. what recognition
+  // compares (with the thesis preset, the whole bubble descriptor).
+  matrices.emplace_back(config.descriptor.gradient_block ? "gradient_pearson" : "bubble_pearson",
+                        PearsonDistances(qry.bubble, ref.bubble, config.detector.place_view_begin,
+                                         config.detector.place_view_size()));
   matrices.emplace_back("bubble_chi2", ChiSquareDistances(qry.bubble, ref.bubble));
-  matrices.emplace_back("bubble_pearson", PearsonDistances(qry.bubble, ref.bubble));
+  if (config.descriptor.gradient_block) {
+    matrices.emplace_back("bubble_pearson",
+                          PearsonDistances(qry.bubble, ref.bubble, 0, kBubbleDescriptorLength));
+  }
   if (!full) return matrices;
   cv::Mat z_nohue, zt_nohue;  // for the thumbnail combinations
   if (config.zscore_rows) {
@@ -218,23 +237,17 @@ absl::StatusOr<std::vector<std::pair<std::string, cv::Mat>>> RetrievalMatrices(
 
 }  // namespace
 
-EvaluationConfig DefaultConfig() { return EvaluationConfig(); }
-
-EvaluationConfig ThesisConfig() {
+EvaluationConfig FromPipeline(const PipelineOptions& pipeline) {
   EvaluationConfig c;
-  c.descriptor.illumination.method = IlluminationMethod::kAdaptiveGamma;
-  c.descriptor.focal_length_px = 466.0;
-  c.descriptor.reference_width = 640;
-  c.detector.min_window_length = 3;
-  c.detector.window_close_length = 3;
-  c.detector.min_place_frames = 15;
-  c.detector.intensity_coherency_threshold = 0.8;
-  c.detector.hue_coherency_threshold = 0.5;
-  c.detector.min_value_mean = 0.2;
-  c.detector.min_value_variance = 0.001;
-  c.memory.recognition_threshold = 1.8;
+  c.descriptor = pipeline.descriptor;
+  c.detector = pipeline.detector;
+  c.memory = pipeline.memory;
   return c;
 }
+
+EvaluationConfig DefaultConfig() { return FromPipeline(DefaultPipelineOptions()); }
+
+EvaluationConfig ThesisConfig() { return FromPipeline(ThesisPipelineOptions()); }
 
 absl::StatusOr<EvaluationReport> RunEvaluation(const std::vector<Traversal>& learn,
                                                const std::vector<Traversal>& revisit,

@@ -3,11 +3,10 @@
 #include <cmath>
 #include <random>
 
-#include "core/frame_features.h"
 
 namespace topos::bench {
 
-v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint) {
+v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint, int length) {
   std::mt19937 rng(static_cast<uint32_t>(place * 7919 + frame * 104729 + 17));
   std::uniform_real_distribution<float> noise(-0.02f, 0.02f);
   std::uniform_real_distribution<float> wild(0.2f, 8.0f);
@@ -16,7 +15,7 @@ v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint) {
   d.set_value_mean(0.5f);
   d.set_value_variance(0.05f);
   d.set_has_hue(true);
-  for (int i = 0; i < kBubbleDescriptorLength; ++i) {
+  for (int i = 0; i < length; ++i) {
     float v;
     if (place < 0) {
       v = wild(rng);

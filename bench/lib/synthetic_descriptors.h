@@ -5,15 +5,18 @@
 
 #include <cstdint>
 
+#include "core/frame_features.h"
 #include "topos/v1/descriptor.pb.h"
 
 namespace topos::bench {
 
-// A 600-value descriptor: frames of the same `place` (>= 0) are
+// A descriptor of `length` values (default: the map default's bubbles plus
+// gradient block; kBubbleDescriptorLength for a thesis map): frames of the same `place` (>= 0) are
 // near-identical (coherent), frames of different places or transitions
 // (place < 0) are far apart (incoherent). Deterministic in (place, frame);
 // tagged with `fingerprint` so a map with that fingerprint accepts it.
-v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint);
+v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint,
+                                   int length = kExtendedDescriptorLength);
 
 }  // namespace topos::bench
 

@@ -1,0 +1,100 @@
+#include "core/pipeline_options.h"
+
+#include "absl/strings/str_cat.h"
+#include "core/status_macros.h"
+
+namespace topos {
+
+void PipelineOptions::DeriveLengths() {
+  const int length =
+      descriptor.gradient_block ? kExtendedDescriptorLength : kBubbleDescriptorLength;
+  detector.descriptor_length = length;
+  if (descriptor.gradient_block) {
+    detector.place_view_begin = kGradientBlockBegin;
+    detector.place_view_length = kGradientBlockLength;
+  } else {
+    detector.place_view_begin = 0;
+    detector.place_view_length = 0;
+  }
+  memory.descriptor_length = detector.place_view_size();
+}
+
+absl::Status PipelineOptions::Validate() const {
+  TOPOS_RETURN_IF_ERROR(descriptor.Validate());
+  TOPOS_RETURN_IF_ERROR(detector.Validate());
+  TOPOS_RETURN_IF_ERROR(memory.Validate());
+  const int length =
+      descriptor.gradient_block ? kExtendedDescriptorLength : kBubbleDescriptorLength;
+  if (detector.descriptor_length != length) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("detector.descriptor_length = ", detector.descriptor_length,
+                     " but the descriptor has ", length, " values"));
+  }
+  if (memory.descriptor_length != detector.place_view_size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("memory.descriptor_length = ", memory.descriptor_length,
+                     " but the detector's place view has ", detector.place_view_size(),
+                     " values"));
+  }
+  return absl::OkStatus();
+}
+
+PipelineOptions ThesisPipelineOptions() {
+  PipelineOptions o;
+  o.descriptor.illumination.method = IlluminationMethod::kAdaptiveGamma;
+  o.descriptor.focal_length_px = 466.0;
+  o.descriptor.reference_width = 640;
+  o.descriptor.gradient_block = false;
+  // Freiburg adaptive-gamma launch values (original-system.md §2.3).
+  o.detector.min_window_length = 3;
+  o.detector.window_close_length = 3;
+  o.detector.min_place_frames = 15;
+  o.detector.intensity_coherency_threshold = 0.8;
+  o.detector.hue_coherency_threshold = 0.5;
+  o.detector.min_value_mean = 0.2;
+  o.detector.min_value_variance = 0.001;
+  o.memory.recognition_threshold = 1.8;  // Table 2.3
+  o.DeriveLengths();
+  return o;
+}
+
+// Chosen on GardensPoint day_right -> night_right (EVALUATION.md, "Map
+// defaults"), measured 2026-12-14; the reasons are the ones below, not the
+// best cell of a table.
+PipelineOptions DefaultPipelineOptions() {
+  PipelineOptions o;
+  // The bubbles alone retrieve the right frame across day/night at chance
+  // level (R@1 0.045); with the gradient block the place memory's ρ gets
+  // R@1 0.68 (thumbnail baseline 0.27, ORB 0.08).
+  o.descriptor.gradient_block = true;
+  // Coherency thresholds at the scale of this descriptor, not the thesis's:
+  // consecutive-frame χ² of the intensity block is ≈ 0.005 (median) and
+  // 0.04 (90th percentile) on day_right, 0.007 / 0.03 on night_right, so the
+  // launch τ_κ = 0.8 made every frame coherent (one place per traversal).
+  // τ_κ = 0.04 marks about the most different tenth as incoherent. The hue
+  // block's median is ≈ 0.4 (day) / 0.6 (night): τ_κHue = 1 cuts at about
+  // the 75th percentile, where τ_κHue = 0.5 cut half of all frames.
+  o.detector.intensity_coherency_threshold = 0.04;
+  o.detector.hue_coherency_threshold = 1.0;
+  // GardensPoint moves ~1-2 m between frames: a turn is two or three
+  // incoherent frames, not the thesis video's dozens. τ_w = 2 lets such a
+  // turn separate places, τ_n = 0 closes a window on the first coherent
+  // frame after it, and τ_p = 8 keeps places of 8+ frames (15 discarded most
+  // of the walk).
+  o.detector.min_window_length = 2;
+  o.detector.window_close_length = 0;
+  o.detector.min_place_frames = 8;
+  // The SVMs see 756 scaled values: two frames of one place are at scaled
+  // distance² ≈ 12 (median), different places ≈ 25, so γ = 0.1 gives
+  // e^-1.2 vs e^-2.5 (γ = 1 made every kernel value ≈ 0).
+  o.memory.svm.gamma = 0.1;
+  // With night frames the SVMs rarely vote (η ≈ 0), so g ≈ ρ, which is
+  // 0.6-0.8 between a night place and the wrong day place and 0.8-1.4 for
+  // the right one; τ_r = 0.85 favours precision (a false recognition merges
+  // two places for good, a missed one only learns a duplicate).
+  o.memory.recognition_threshold = 0.85;
+  o.DeriveLengths();
+  return o;
+}
+
+}  // namespace topos
