@@ -66,22 +66,26 @@ absl::StatusOr<cv::Mat> StandardizedDistances(const std::vector<FrameFeatures>& 
                                               VectorDistance metric, bool per_traversal) {
   std::vector<std::vector<float>> raw;
   raw.reserve(references.size());
-  for (const auto& f : references) raw.push_back(f.descriptor);
+  auto bubbles = [](const FrameFeatures& f) {
+    const std::span<const float> b = BubbleValues(f);
+    return std::vector<float>(b.begin(), b.end());
+  };
+  for (const auto& f : references) raw.push_back(bubbles(f));
   TOPOS_ASSIGN_OR_RETURN(DescriptorNormalizer normalizer, DescriptorNormalizer::Fit(raw, options));
   DescriptorNormalizer query_normalizer = normalizer;
   if (per_traversal) {
     // Same kept dimensions, statistics of the query traversal itself.
     std::vector<std::vector<float>> raw_queries;
-    for (const auto& f : queries) raw_queries.push_back(f.descriptor);
+    for (const auto& f : queries) raw_queries.push_back(bubbles(f));
     TOPOS_ASSIGN_OR_RETURN(query_normalizer, normalizer.Refit(raw_queries));
   }
   std::vector<std::vector<float>> zq, zr;
   for (const auto& f : queries) {
-    TOPOS_ASSIGN_OR_RETURN(std::vector<float> z, query_normalizer.Apply(f.descriptor));
+    TOPOS_ASSIGN_OR_RETURN(std::vector<float> z, query_normalizer.Apply(bubbles(f)));
     zq.push_back(std::move(z));
   }
   for (const auto& f : references) {
-    TOPOS_ASSIGN_OR_RETURN(std::vector<float> z, normalizer.Apply(f.descriptor));
+    TOPOS_ASSIGN_OR_RETURN(std::vector<float> z, normalizer.Apply(bubbles(f)));
     zr.push_back(std::move(z));
   }
   cv::Mat d(static_cast<int>(zq.size()), static_cast<int>(zr.size()), CV_32F);
@@ -177,15 +181,16 @@ absl::StatusOr<std::vector<std::pair<std::string, cv::Mat>>> RetrievalMatrices(
     bool full) {
   std::vector<std::pair<std::string, cv::Mat>> matrices;
   // First: the place view under the memory's ρ, i.e. what recognition
-  // compares (with the thesis preset, the whole bubble descriptor).
-  matrices.emplace_back(config.descriptor.gradient_block ? "gradient_pearson" : "bubble_pearson",
-                        PearsonDistances(qry.bubble, ref.bubble, config.detector.place_view_begin,
-                                         config.detector.place_view_size()));
-  matrices.emplace_back("bubble_chi2", ChiSquareDistances(qry.bubble, ref.bubble));
+  // compares. With the thesis preset that is the whole bubble descriptor, and the
+  // thesis's χ² comes first instead.
   if (config.descriptor.gradient_block) {
-    matrices.emplace_back("bubble_pearson",
-                          PearsonDistances(qry.bubble, ref.bubble, 0, kBubbleDescriptorLength));
+    matrices.emplace_back("gradient_pearson",
+                          PearsonDistances(qry.bubble, ref.bubble, config.detector.place_view_begin,
+                                           config.detector.place_view_size()));
   }
+  matrices.emplace_back("bubble_chi2", ChiSquareDistances(qry.bubble, ref.bubble));
+  matrices.emplace_back("bubble_pearson",
+                        PearsonDistances(qry.bubble, ref.bubble, 0, kBubbleDescriptorLength));
   if (!full) return matrices;
   cv::Mat z_nohue, zt_nohue;  // for the thumbnail combinations
   if (config.zscore_rows) {

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 
+#include "core/frame_features.h"
 #include "gtest/gtest.h"
 #include "tests/scripting/server_process.h"
 #include "tests/support/test_data.h"
@@ -18,7 +19,7 @@ v1::Frame DescriptorFrame(uint64_t sequence, uint64_t fingerprint, float level) 
   v1::Frame frame;
   frame.set_sequence_number(sequence);
   v1::Descriptor* d = frame.mutable_precomputed_descriptor();
-  for (int i = 0; i < 600; ++i) d->add_values(level + 0.001f * (i % 7));
+  for (int i = 0; i < kExtendedDescriptorLength; ++i) d->add_values(level + 0.001f * (i % 7));
   d->set_config_fingerprint(fingerprint);
   d->set_value_mean(0.5f);
   d->set_value_variance(0.05f);

@@ -245,7 +245,7 @@ TEST_F(ToposServerTest, NavigateLearnsPlaces) {
   EXPECT_EQ(place.contributing_robots(0), "robot-a");
   EXPECT_GE(place.member_count(), 15);
   EXPECT_EQ(place.members_size(), place.member_count());
-  EXPECT_EQ(place.mean_size(), 600);
+  EXPECT_EQ(place.mean_size(), kGradientBlockLength);  // the place view
   topos::v1::Map updated;
   ASSERT_TRUE(GetMap(map.name(), &updated).ok());
   EXPECT_EQ(updated.place_count(), learned);
