@@ -58,22 +58,32 @@ PipelineOptions ThesisPipelineOptions() {
   return o;
 }
 
-// Chosen on GardensPoint day_right -> night_right (EVALUATION.md, "Map
-// defaults"), measured 2026-12-14; the reasons are the ones below, not the
-// best cell of a table.
+// Chosen on GardensPoint day_right -> night_right and checked on the
+// synthetic site (EVALUATION.md, "Map defaults"), measured 2026-12-14; the
+// reasons are the ones below, not the best cell of a table.
 PipelineOptions DefaultPipelineOptions() {
   PipelineOptions o;
-  // The bubbles alone retrieve the right frame across day/night at chance
-  // level (R@1 0.045); with the gradient block the place memory's ρ gets
-  // R@1 0.68 (thumbnail baseline 0.27, ORB 0.08).
+  // The bubbles alone retrieve the right frame across day/night near
+  // chance (R@1 0.02-0.05 under every method); with the gradient block the
+  // place memory's ρ gets R@1 0.68-0.79 (thumbnail baseline 0.27, ORB 0.08).
   o.descriptor.gradient_block = true;
+  // Gamma DCT, not the thesis's adaptive gamma: with the gradient block it
+  // retrieves best on both shared sequences (GardensPoint night -> day R@1
+  // 0.79 vs 0.68; synthetic sunny / night -> cloudy 0.84 / 0.95 vs
+  // 0.78 / 0.94) and recognises more places at precision 1 on GardensPoint
+  // (recall 0.75 vs 0.33); adaptive gamma recognises more on the synthetic
+  // site (0.78 vs 0.63), so neither wins everything, and gamma DCT wins on
+  // average (0.69 vs 0.56) and on real data.
+  o.descriptor.illumination.method = IlluminationMethod::kGammaDct;
   // Coherency thresholds at the scale of this descriptor, not the thesis's:
-  // consecutive-frame χ² of the intensity block is ≈ 0.005 (median) and
-  // 0.04 (90th percentile) on day_right, 0.007 / 0.03 on night_right, so the
-  // launch τ_κ = 0.8 made every frame coherent (one place per traversal).
-  // τ_κ = 0.04 marks about the most different tenth as incoherent. The hue
-  // block's median is ≈ 0.4 (day) / 0.6 (night): τ_κHue = 1 cuts at about
-  // the 75th percentile, where τ_κHue = 0.5 cut half of all frames.
+  // consecutive-frame χ² of the intensity block is ≈ 0.003 (median) and
+  // 0.02-0.03 (90th-95th percentile) on day_right under gamma DCT, 0.003 /
+  // 0.013-0.02 on night_right, so the launch τ_κ = 0.8 made every frame
+  // coherent (one place per traversal). τ_κ = 0.04 only cuts at the largest
+  // jumps (results were the same for 0.015-0.04). The hue block's median is
+  // ≈ 0.4 (day) / 0.5 (night): τ_κHue = 1 cuts at about the 80th percentile,
+  // where the launch 0.5 cut half of all frames; it is the sensitive knob
+  // (1.5 merged each traversal into one or two places).
   o.detector.intensity_coherency_threshold = 0.04;
   o.detector.hue_coherency_threshold = 1.0;
   // GardensPoint moves ~1-2 m between frames: a turn is two or three
@@ -91,7 +101,8 @@ PipelineOptions DefaultPipelineOptions() {
   // With night frames the SVMs rarely vote (η ≈ 0), so g ≈ ρ, which is
   // 0.6-0.8 between a night place and the wrong day place and 0.8-1.4 for
   // the right one; τ_r = 0.85 favours precision (a false recognition merges
-  // two places for good, a missed one only learns a duplicate).
+  // two places for good, a missed one only learns a duplicate). 0.8-0.9
+  // gave the same decisions on GardensPoint.
   o.memory.recognition_threshold = 0.85;
   o.DeriveLengths();
   return o;

@@ -11,7 +11,6 @@ using topos::v1::IlluminationMethod;
 
 absl::StatusOr<topos::IlluminationMethod> FromProto(topos::v1::IlluminationMethod method) {
   switch (method) {
-    case topos::v1::ILLUMINATION_METHOD_UNSPECIFIED:
     case topos::v1::ILLUMINATION_METHOD_ADAPTIVE_GAMMA:
       return topos::IlluminationMethod::kAdaptiveGamma;
     case topos::v1::ILLUMINATION_METHOD_NONE:
@@ -63,10 +62,12 @@ absl::StatusOr<MapSettings> ResolveMapConfig(const topos::v1::MapConfig& config)
   }
   settings.DeriveLengths();
   const topos::v1::IlluminationConfig& ill = config.illumination();
-  absl::StatusOr<topos::IlluminationMethod> method = FromProto(ill.method());
-  if (!method.ok()) return method.status();
   IlluminationOptions& io = settings.descriptor.illumination;
-  io.method = *method;
+  if (ill.method() != topos::v1::ILLUMINATION_METHOD_UNSPECIFIED) {
+    absl::StatusOr<topos::IlluminationMethod> method = FromProto(ill.method());
+    if (!method.ok()) return method.status();
+    io.method = *method;
+  }
   if (ill.has_gdct_gamma()) io.gdct_gamma = ill.gdct_gamma();
   if (ill.has_gdct_low_frequencies()) io.gdct_low_frequencies = ill.gdct_low_frequencies();
   if (ill.has_gdct_low_frequency_scale()) {

@@ -306,8 +306,13 @@ absl::StatusOr<EvaluationReport> RunEvaluation(const std::vector<Traversal>& lea
   for (IlluminationMethod m : config.methods) {
     if (std::find(methods.begin(), methods.end(), m) == methods.end()) methods.push_back(m);
   }
+  // The sweep, plus the configured τ_r (the map default's 0.85 lies below
+  // the thesis's grid), ascending.
   std::vector<double> taus = config.tau_r_sweep;
-  if (taus.empty()) taus.push_back(config.memory.recognition_threshold);
+  if (std::find(taus.begin(), taus.end(), config.memory.recognition_threshold) == taus.end()) {
+    taus.push_back(config.memory.recognition_threshold);
+  }
+  std::sort(taus.begin(), taus.end());
   std::vector<bool> subplace_modes = {config.subplaces};
   if (config.sweep_both_subplace_modes) subplace_modes = {true, false};
 
@@ -414,9 +419,11 @@ absl::StatusOr<EvaluationReport> RunEvaluation(const std::vector<Traversal>& lea
       TOPOS_ASSIGN_OR_RETURN(auto matrices, RetrievalMatrices(features[v], ref, config, is_main));
       for (auto& [name, d] : matrices) {
         TOPOS_ASSIGN_OR_RETURN(RetrievalMetrics metrics, EvaluateRetrieval(d, truth));
-        const bool bubble = name.rfind("bubble_", 0) == 0;
+        // Rows of the pipeline's own descriptor depend on the method; the
+        // baselines do not.
+        const bool ours = name.rfind("bubble_", 0) == 0 || name.rfind("gradient_", 0) == 0;
         report.retrieval.push_back({name, all[v]->name, all[0]->name, std::move(metrics),
-                                    bubble ? method_name : std::string()});
+                                    ours ? method_name : std::string()});
       }
     }
   }

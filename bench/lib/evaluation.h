@@ -61,8 +61,8 @@ struct EvaluationConfig {
   // then summed). The place pipeline is unaffected.
   bool zscore_rows = false;
 
-  // Tables. τ_r values the place memory is replayed with (empty: only
-  // memory.recognition_threshold).
+  // Tables. τ_r values the place memory is replayed with, besides
+  // memory.recognition_threshold (always replayed).
   std::vector<double> tau_r_sweep = {1.0, 1.2, 1.4, 1.6, 1.8};
   // Sweep rows with and without subplaces (false: only `subplaces`).
   bool sweep_both_subplace_modes = true;
