@@ -17,15 +17,18 @@ std::string FrameKey(const std::string& session_id, uint64_t frame_id) {
   return absl::StrFormat("%s%016x", SessionFramePrefix(session_id), frame_id);
 }
 
-// Every DetectorFrame a detector state holds.
+// Every frame of the place, window and reservoir of a detector state. Not
+// `previous`: it holds the whole descriptor while the others hold only the
+// detector's place view (core/place_detector.h), so it stays inline in the
+// state (one frame, a bounded cost) instead of sharing a record with the
+// place frame of the same id.
 template <typename Visit>
-void ForEachFrame(PlaceDetectorState* state, Visit visit) {
+void ForEachHeldFrame(PlaceDetectorState* state, Visit visit) {
   for (DetectorFrame& frame : *state->mutable_place_frames()) visit(&frame);
   if (state->has_window()) {
     for (DetectorFrame& frame : *state->mutable_window()->mutable_frames()) visit(&frame);
   }
   for (DetectorFrame& frame : *state->mutable_reservoir()) visit(&frame);
-  if (state->has_previous()) visit(state->mutable_previous());
 }
 
 }  // namespace
@@ -38,9 +41,8 @@ SessionFrames::SessionFrames(std::string session_id) : session_id_(std::move(ses
 
 void SessionFrames::Split(PlaceDetectorState* state, std::vector<storage::RecordWrite>* writes) {
   pending_.clear();
-  ForEachFrame(state, [&](DetectorFrame* frame) {
+  ForEachHeldFrame(state, [&](DetectorFrame* frame) {
     const uint64_t id = frame->frame_id();
-    // The same frame may appear twice (`previous` is also a place frame).
     if (stored_.count(id) == 0 && pending_.count(id) == 0) {
       writes->push_back(
           {topos::v1::RECORD_KIND_SESSION, FrameKey(session_id_, id), frame->SerializeAsString()});
@@ -73,7 +75,7 @@ absl::Status SessionFrames::Join(const std::vector<storage::StoredRecord>& store
     frames.emplace(id, std::move(frame));
   }
   absl::Status missing;
-  ForEachFrame(state, [&](DetectorFrame* frame) {
+  ForEachHeldFrame(state, [&](DetectorFrame* frame) {
     if (frame->values_size() > 0 || !missing.ok()) return;  // old layout: values inline
     auto it = frames.find(frame->frame_id());
     if (it == frames.end()) {
@@ -85,6 +87,16 @@ absl::Status SessionFrames::Join(const std::vector<storage::StoredRecord>& store
     *frame->mutable_values() = it->second.values();
   });
   if (!missing.ok()) return missing;
+  // States written before `previous` stayed inline stored it as a record too.
+  if (state->has_previous() && state->previous().values_size() == 0) {
+    auto it = frames.find(state->previous().frame_id());
+    if (it == frames.end()) {
+      return absl::DataLossError(absl::StrFormat(
+          "previous frame %016x of session %s is not stored", state->previous().frame_id(),
+          session_id_));
+    }
+    *state->mutable_previous()->mutable_values() = it->second.values();
+  }
   stored_.clear();
   for (const auto& [id, frame] : frames) stored_.insert(id);
   pending_ = stored_;

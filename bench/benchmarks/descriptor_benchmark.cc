@@ -4,6 +4,11 @@
 //   BM_Pipeline/<Method>/<W>x<H>     BubbleDescriptor::Compute, illumination included
 //   BM_FilterBankFilter2D/640x480    the naive path's five full-frame cv::filter2D
 //                                    calls, for the ratio against BM_Descriptor
+//   BM_GradientBlock/<W>x<H>         the gradient block alone (core/gradient_block.h),
+//                                    from an illuminated image
+//   BM_MapDefaults/<W>x<H>           Compute with the map defaults
+//                                    (core/pipeline_options.h): gamma DCT, bubbles and
+//                                    gradient block
 //
 // Frames are GardensPoint day frames resized to the benchmark size when the
 // data is present, a deterministic synthetic card otherwise (the label says
@@ -16,7 +21,9 @@
 #include "benchmark/benchmark.h"
 #include "core/bubble_descriptor.h"
 #include "core/filter_bank.h"
+#include "core/gradient_block.h"
 #include "core/illumination.h"
+#include "core/pipeline_options.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 
@@ -93,6 +100,42 @@ void BM_Pipeline(benchmark::State& state, IlluminationMethod method, int width, 
   state.SetLabel(frame.source);
 }
 
+void BM_GradientBlock(benchmark::State& state, int width, int height) {
+  UseOneOpenCvThread();
+  const BenchFrame frame = LoadFrame(width, height);
+  cv::Mat illuminated;
+  frame.image.convertTo(illuminated, CV_32FC3, 1.0 / 255.0);
+  const GradientBlock block;
+  std::vector<float> values(GradientBlock::kLength);
+  for (auto _ : state) {
+    if (!block.Compute(illuminated, values).ok()) {
+      state.SkipWithError("GradientBlock::Compute failed");
+      break;
+    }
+    benchmark::DoNotOptimize(values.data());
+  }
+  state.SetLabel(frame.source);
+}
+
+void BM_MapDefaults(benchmark::State& state, int width, int height) {
+  UseOneOpenCvThread();
+  auto descriptor = BubbleDescriptor::Create(DefaultPipelineOptions().descriptor);
+  if (!descriptor.ok()) {
+    state.SkipWithError("BubbleDescriptor::Create failed");
+    return;
+  }
+  const BenchFrame frame = LoadFrame(width, height);
+  FrameFeatures features;
+  for (auto _ : state) {
+    if (!(*descriptor)->Compute(frame.image, &features).ok()) {
+      state.SkipWithError("Compute failed");
+      break;
+    }
+    benchmark::DoNotOptimize(features.descriptor.data());
+  }
+  state.SetLabel(frame.source);
+}
+
 void BM_FilterBankFilter2D(benchmark::State& state, int width, int height) {
   UseOneOpenCvThread();
   const BenchFrame frame = LoadFrame(width, height);
@@ -160,6 +203,15 @@ int RegisterAll() {
   }
   benchmark::RegisterBenchmark("BM_FilterBankFilter2D/640x480", BM_FilterBankFilter2D, 640, 480)
       ->Unit(benchmark::kMillisecond);
+  for (const Size& size : kSizes) {
+    const std::string suffix = std::to_string(size.width) + "x" + std::to_string(size.height);
+    benchmark::RegisterBenchmark(("BM_GradientBlock/" + suffix).c_str(), BM_GradientBlock,
+                                 size.width, size.height)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_MapDefaults/" + suffix).c_str(), BM_MapDefaults, size.width,
+                                 size.height)
+        ->Unit(benchmark::kMillisecond);
+  }
   return 0;
 }
 
