@@ -51,9 +51,11 @@ class SessionStorageTest : public ::testing::Test {
 TEST_F(SessionStorageTest, BytesPerFrameDoNotGrowWithTheOpenPlace) {
   const double short_place = BytesPerFrameOfOnePlace("short", 40);
   const double long_place = BytesPerFrameOfOnePlace("long", 240);
-  // A descriptor is 600 floats (2.4 KB): it is written once with the
-  // session and once with the learned place, plus small per-frame records.
-  EXPECT_LT(long_place, 8000.0);
+  // Per frame: its place view (756 floats, 3 KB) once with the session and
+  // once with the learned place; the whole descriptor (1356 floats, 5.4 KB)
+  // of `previous` inline in every checkpoint, i.e. every 4th frame; plus
+  // small per-frame records.
+  EXPECT_LT(long_place, 4.0 * (2 * kGradientBlockLength + kExtendedDescriptorLength / 4) + 2000);
   EXPECT_LT(long_place, 1.5 * short_place)
       << "bytes per frame grow with the length of the open place";
 }
