@@ -24,17 +24,19 @@ absl::Status GradientBlock::Compute(const cv::Mat& illuminated, std::span<float>
     return absl::InvalidArgumentError(
         absl::StrCat("gradient block: output has ", out.size(), " values, needs ", kLength));
   }
-  // Per-thread scratch: the thumbnail is small, but the grey frame is not.
-  thread_local cv::Mat grey, thumbnail, thumbnail8;
+  thread_local cv::Mat small, grey, thumbnail8;
   thread_local std::vector<float> values;
   try {
-    const cv::Mat* source = &illuminated;
-    if (illuminated.channels() == 3) {
-      cv::cvtColor(illuminated, grey, cv::COLOR_BGR2GRAY);
-      source = &grey;
+    // Resize first, then grey: both are linear, so the order does not change
+    // the result (up to float rounding), and the conversion then runs on
+    // 128 x 64 pixels instead of the whole frame.
+    cv::resize(illuminated, small, cv::Size(kWidth, kHeight), 0, 0, cv::INTER_AREA);
+    const cv::Mat* thumbnail = &small;
+    if (small.channels() == 3) {
+      cv::cvtColor(small, grey, cv::COLOR_BGR2GRAY);
+      thumbnail = &grey;
     }
-    cv::resize(*source, thumbnail, cv::Size(kWidth, kHeight), 0, 0, cv::INTER_AREA);
-    thumbnail.convertTo(thumbnail8, CV_8U, 255.0);
+    thumbnail->convertTo(thumbnail8, CV_8U, 255.0);
     hog_.compute(thumbnail8, values);
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("gradient block: OpenCV failed: ", e.what()));
