@@ -1,0 +1,57 @@
+// topos.v1.MapConfig -> core options: unset fields take the map defaults,
+// the thesis's descriptor stays selectable, and the resolved config says
+// exactly what a map uses.
+#include "server/map_settings.h"
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+
+namespace topos::server {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(MapSettingsTest, EmptyConfigIsTheMapDefaults) {
+  absl::StatusOr<MapSettings> s = ResolveMapConfig(topos::v1::MapConfig());
+  ASSERT_TRUE(s.ok()) << s.status();
+  const PipelineOptions d = DefaultPipelineOptions();
+  EXPECT_TRUE(s->descriptor.gradient_block);
+  EXPECT_EQ(s->descriptor.illumination.method, d.descriptor.illumination.method);
+  EXPECT_EQ(s->detector.intensity_coherency_threshold, d.detector.intensity_coherency_threshold);
+  EXPECT_EQ(s->memory.recognition_threshold, d.memory.recognition_threshold);
+  EXPECT_EQ(s->memory.descriptor_length, kGradientBlockLength);
+  EXPECT_TRUE(s->Validate().ok());
+}
+
+TEST(MapSettingsTest, ThesisDescriptorIsSelectableAndRoundTrips) {
+  topos::v1::MapConfig config;
+  config.mutable_descriptor_config()->set_gradient_block(false);
+  config.mutable_illumination()->set_method(topos::v1::ILLUMINATION_METHOD_ADAPTIVE_GAMMA);
+  absl::StatusOr<MapSettings> s = ResolveMapConfig(config);
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_FALSE(s->descriptor.gradient_block);
+  EXPECT_EQ(s->detector.descriptor_length, kBubbleDescriptorLength);
+  EXPECT_EQ(s->memory.descriptor_length, kBubbleDescriptorLength);
+  EXPECT_EQ(s->descriptor.illumination.method, IlluminationMethod::kAdaptiveGamma);
+
+  // The stored, fully resolved config resolves to the same settings.
+  const topos::v1::MapConfig resolved = ResolvedConfig(*s);
+  EXPECT_TRUE(resolved.descriptor_config().has_gradient_block());
+  absl::StatusOr<MapSettings> again = ResolveMapConfig(resolved);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->descriptor.gradient_block, s->descriptor.gradient_block);
+  EXPECT_EQ(again->memory.descriptor_length, s->memory.descriptor_length);
+  EXPECT_EQ(again->detector.hue_coherency_threshold, s->detector.hue_coherency_threshold);
+}
+
+TEST(MapSettingsTest, BadValuesNameTheField) {
+  topos::v1::MapConfig config;
+  config.mutable_detector()->set_min_place_frames(0);
+  absl::StatusOr<MapSettings> s = ResolveMapConfig(config);
+  ASSERT_TRUE(absl::IsInvalidArgument(s.status()));
+  EXPECT_THAT(std::string(s.status().message()), HasSubstr("map.config.detector"));
+  EXPECT_THAT(std::string(s.status().message()), HasSubstr("min_place_frames"));
+}
+
+}  // namespace
+}  // namespace topos::server
