@@ -56,7 +56,7 @@ absl::StatusOr<std::unique_ptr<MapRuntime>> MapRuntime::Load(const std::string& 
                                                              ServerMetrics* metrics) {
   auto runtime = std::unique_ptr<MapRuntime>(new MapRuntime(map_id, store, metrics));
   TOPOS_ASSIGN_OR_RETURN(runtime->map_, store->GetMap(map_id));
-  absl::StatusOr<MapSettings> settings = ResolveMapConfig(runtime->map_.config());
+  absl::StatusOr<MapSettings> settings = ResolveStoredMapConfig(runtime->map_.config());
   if (!settings.ok()) {
     return absl::DataLossError(absl::StrCat("stored config of map ", map_id,
                                             " is invalid: ", settings.status().message()));

@@ -119,6 +119,13 @@ absl::StatusOr<MapSettings> ResolveMapConfig(const topos::v1::MapConfig& config)
   return settings;
 }
 
+absl::StatusOr<MapSettings> ResolveStoredMapConfig(const topos::v1::MapConfig& config) {
+  if (config.descriptor_config().has_gradient_block()) return ResolveMapConfig(config);
+  topos::v1::MapConfig old = config;
+  old.mutable_descriptor_config()->set_gradient_block(false);
+  return ResolveMapConfig(old);
+}
+
 topos::v1::MapConfig ResolvedConfig(const MapSettings& settings) {
   topos::v1::MapConfig config;
   config.mutable_descriptor_config()->set_gradient_block(settings.descriptor.gradient_block);

@@ -18,6 +18,12 @@ using MapSettings = topos::PipelineOptions;
 // field under "map.config." (e.g. "map.config.detector.min_place_frames").
 absl::StatusOr<MapSettings> ResolveMapConfig(const topos::v1::MapConfig& config);
 
+// ResolveMapConfig for a config that ResolvedConfig wrote (a stored map, an
+// exported archive): such a config without descriptor_config.gradient_block
+// was stored before the block existed, so it means the bubbles alone (the
+// map default for a new map is the opposite).
+absl::StatusOr<MapSettings> ResolveStoredMapConfig(const topos::v1::MapConfig& config);
+
 // The config with every field set to the value `settings` use, so a stored
 // map says exactly how it was configured even if defaults change later.
 topos::v1::MapConfig ResolvedConfig(const MapSettings& settings);

@@ -387,7 +387,7 @@ absl::Status ImportMapReactor::Commit() {
     return FieldError(absl::StatusCode::kDataLoss, "chunk.data", "the archive does not parse");
   }
   // The archive must be usable by this build before anything is stored.
-  TOPOS_ASSIGN_OR_RETURN(MapSettings settings, ResolveMapConfig(archive.map().config()));
+  TOPOS_ASSIGN_OR_RETURN(MapSettings settings, ResolveStoredMapConfig(archive.map().config()));
   TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<BubbleDescriptor> extractor,
                          BubbleDescriptor::Create(settings.descriptor));
   if (extractor->fingerprint() != archive.map().descriptor_fingerprint()) {

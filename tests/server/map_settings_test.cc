@@ -44,6 +44,25 @@ TEST(MapSettingsTest, ThesisDescriptorIsSelectableAndRoundTrips) {
   EXPECT_EQ(again->detector.hue_coherency_threshold, s->detector.hue_coherency_threshold);
 }
 
+// A map stored before the gradient block existed has a fully resolved
+// config without descriptor_config: it keeps the bubbles alone.
+TEST(MapSettingsTest, StoredConfigWithoutTheBlockKeepsTheBubblesAlone) {
+  topos::v1::MapConfig config;
+  config.mutable_detector()->set_min_place_frames(15);
+  absl::StatusOr<MapSettings> stored = ResolveStoredMapConfig(config);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_FALSE(stored->descriptor.gradient_block);
+  EXPECT_EQ(stored->memory.descriptor_length, kBubbleDescriptorLength);
+  absl::StatusOr<MapSettings> fresh = ResolveMapConfig(config);
+  ASSERT_TRUE(fresh.ok());
+  EXPECT_TRUE(fresh->descriptor.gradient_block);
+  // A stored config that says so keeps the block.
+  config.mutable_descriptor_config()->set_gradient_block(true);
+  stored = ResolveStoredMapConfig(config);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_TRUE(stored->descriptor.gradient_block);
+}
+
 TEST(MapSettingsTest, BadValuesNameTheField) {
   topos::v1::MapConfig config;
   config.mutable_detector()->set_min_place_frames(0);
