@@ -255,6 +255,7 @@ absl::Status NavigationSession::Store(bool sync) {
   TOPOS_RETURN_IF_ERROR(runtime_->CommitSession(SnapshotWrite(), unsaved_frames_, sync));
   frames_.Commit();
   unsaved_frames_ = 0;
+  unsaved_refusals_ = 0;
   return absl::OkStatus();
 }
 
@@ -290,6 +291,7 @@ absl::Status NavigationSession::CommitPlace(const DetectedPlace& place,
       runtime_->ObserveAndCommit(place, record_.robot_id(), SnapshotWrite(), unsaved_frames_));
   frames_.Commit();
   unsaved_frames_ = 0;
+  unsaved_refusals_ = 0;
   runtime_->Publish(detected);
   runtime_->Publish(committed.event);
   events->push_back(std::move(detected));
@@ -311,6 +313,19 @@ absl::Status NavigationSession::ProcessFrame(const topos::v1::Frame& frame,
     error->set_field(FieldOf(status));
     AddFrameEvent(std::move(event), events);
     metrics_->CountFrame("error");
+  };
+  // A refused frame (bad bytes, wrong size, wrong descriptor) is handled:
+  // re-sending it cannot help, so it counts as processed and the next
+  // acknowledgement covers it. Otherwise a client that keeps unacknowledged
+  // frames for re-sending would stall behind a run of refused frames.
+  auto refuse = [&](const absl::Status& status) {
+    frame_error(status);
+    record_.set_last_processed_sequence_number(frame.sequence_number());
+    ++unsaved_refusals_;
+    if (unsaved_frames_ + unsaved_refusals_ >= options_.checkpoint_interval) {
+      return Checkpoint(/*sync=*/true, events);
+    }
+    return absl::OkStatus();
   };
   auto frame_result = [&](topos::v1::FrameStatus status, const FrameResult* result) {
     topos::v1::NavigateEvent event = NewEvent();
@@ -339,17 +354,11 @@ absl::Status NavigationSession::ProcessFrame(const topos::v1::Frame& frame,
   }
   absl::StatusOr<FrameFeatures> features =
       DescribeFrame(frame, runtime_->extractor(), decoder, "frame", metrics_);
-  if (!features.ok()) {
-    frame_error(features.status());
-    return absl::OkStatus();
-  }
+  if (!features.ok()) return refuse(features.status());
   const auto detect_start = std::chrono::steady_clock::now();
   absl::StatusOr<FrameResult> result = detector_.Push(frame.sequence_number(), *features);
   metrics_->ObserveStage(Stage::kDetect, SecondsSince(detect_start));
-  if (!result.ok()) {
-    frame_error(InvalidField("frame", std::string(result.status().message())));
-    return absl::OkStatus();
-  }
+  if (!result.ok()) return refuse(InvalidField("frame", std::string(result.status().message())));
   record_.set_last_processed_sequence_number(frame.sequence_number());
   ++unsaved_frames_;
   // Label values in lower case, like "duplicate" and "error".

@@ -108,6 +108,9 @@ class NavigationSession {
   // Frames processed since the last stored state (also owed to the map's
   // frame_count).
   int64_t unsaved_frames_ = 0;
+  // Refused frames since the last store: they advance the acknowledgement
+  // but are not map frames.
+  int64_t unsaved_refusals_ = 0;
 };
 
 // Decodes and describes a frame's content (encoded image, raw pixels, or a

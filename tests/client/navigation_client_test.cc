@@ -73,6 +73,34 @@ TEST_F(NavigationClientTest, UnknownMapIsRefusedNotRetried) {
   EXPECT_TRUE(absl::IsNotFound(session.status())) << session.status();
 }
 
+// Regression: refused frames were never acknowledged, so a bridge whose
+// frames were all refused (here: garbage JPEG bytes) blocked in Send once
+// max_unacknowledged_frames were outstanding (a hang fails this test by
+// ctest's timeout). Each refusal is still reported.
+TEST_F(NavigationClientTest, RefusedFramesAreAcknowledgedSoSendNeverStalls) {
+  ClientOptions options;
+  options.max_unacknowledged_frames = 32;  // above the server's checkpoint interval (16)
+  auto client = NavigationClient::Create(server_->target(), options);
+  ASSERT_TRUE(client.ok());
+  auto map = (*client)->GetOrCreateMap("bridge", v1::MapConfig());
+  ASSERT_TRUE(map.ok()) << map.status();
+  std::atomic<int> errors{0};
+  auto session = (*client)->OpenSession("bridge", "robot-1", [&](const v1::NavigateEvent& e) {
+    if (e.has_frame_error()) ++errors;
+  });
+  ASSERT_TRUE(session.ok()) << session.status();
+  constexpr int kFrames = 100;  // 3x the client's window
+  for (int i = 1; i <= kFrames; ++i) {
+    v1::Frame frame;
+    frame.set_sequence_number(i);
+    frame.mutable_encoded_image()->set_data("not a jpeg");
+    ASSERT_TRUE((*session)->Send(frame).ok());
+  }
+  ASSERT_TRUE((*session)->Finish().ok());
+  EXPECT_EQ(errors.load(), kFrames);
+  EXPECT_EQ((*session)->last_acknowledged(), static_cast<uint64_t>(kFrames));
+}
+
 // Regression: with the server gone for good, Send and Finish used to wait
 // forever for a channel that never became ready. They must give up once the
 // reconnect budget is spent (a hang fails this test by ctest's timeout).
