@@ -1,14 +1,16 @@
 #include "core/gradient_block.h"
-#include "core/frame_features.h"
-static_assert(topos::GradientBlock::kLength == topos::kGradientBlockLength);
 
 #include <algorithm>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/frame_features.h"
 #include "opencv2/imgproc.hpp"
 
 namespace topos {
+
+// The descriptor layout reserves exactly this block's length.
+static_assert(GradientBlock::kLength == kGradientBlockLength);
 
 GradientBlock::GradientBlock()
     : hog_(cv::Size(kWidth, kHeight), cv::Size(2 * kCellSize, 2 * kCellSize),

@@ -10,9 +10,10 @@
 
 namespace topos::bench {
 
-// A descriptor of `length` values (default: the map default's bubbles plus
-// gradient block; kBubbleDescriptorLength for a thesis map): frames of the same `place` (>= 0) are
-// near-identical (coherent), frames of different places or transitions
+// A descriptor of `length` values (default: the map defaults' bubbles plus
+// gradient block; kBubbleDescriptorLength for a thesis map): frames of the
+// same `place` (>= 0) are near-identical (coherent), frames of different
+// places or transitions
 // (place < 0) are far apart (incoherent). Deterministic in (place, frame);
 // tagged with `fingerprint` so a map with that fingerprint accepts it.
 v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint,
