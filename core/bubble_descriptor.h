@@ -99,6 +99,11 @@ struct BubbleDescriptorOptions {
   // on: it is what makes recognition survive day -> night.
   bool gradient_block = false;
 
+  // Values Compute() writes: 600, or 1356 with the gradient block.
+  int descriptor_length() const {
+    return gradient_block ? kExtendedDescriptorLength : kBubbleDescriptorLength;
+  }
+
   // OK, or INVALID_ARGUMENT naming the offending field.
   absl::Status Validate() const;
 };
@@ -110,9 +115,7 @@ class BubbleDescriptor final : public DescriptorExtractor {
       const BubbleDescriptorOptions& options);
 
   std::string name() const override { return "bubble"; }
-  int length() const override {
-    return options_.gradient_block ? kExtendedDescriptorLength : kBubbleDescriptorLength;
-  }
+  int length() const override { return options_.descriptor_length(); }
   // FNV-1a 64 over an algorithm version, every option (illumination
   // included), the working geometry and every filter coefficient.
   uint64_t fingerprint() const override { return fingerprint_; }

@@ -6,9 +6,7 @@
 namespace topos {
 
 void PipelineOptions::DeriveLengths() {
-  const int length =
-      descriptor.gradient_block ? kExtendedDescriptorLength : kBubbleDescriptorLength;
-  detector.descriptor_length = length;
+  detector.descriptor_length = descriptor.descriptor_length();
   if (descriptor.gradient_block) {
     detector.place_view_begin = kGradientBlockBegin;
     detector.place_view_length = kGradientBlockLength;
@@ -23,12 +21,10 @@ absl::Status PipelineOptions::Validate() const {
   TOPOS_RETURN_IF_ERROR(descriptor.Validate());
   TOPOS_RETURN_IF_ERROR(detector.Validate());
   TOPOS_RETURN_IF_ERROR(memory.Validate());
-  const int length =
-      descriptor.gradient_block ? kExtendedDescriptorLength : kBubbleDescriptorLength;
-  if (detector.descriptor_length != length) {
+  if (detector.descriptor_length != descriptor.descriptor_length()) {
     return absl::InvalidArgumentError(
         absl::StrCat("detector.descriptor_length = ", detector.descriptor_length,
-                     " but the descriptor has ", length, " values"));
+                     " but the descriptor has ", descriptor.descriptor_length(), " values"));
   }
   if (memory.descriptor_length != detector.place_view_size()) {
     return absl::InvalidArgumentError(

@@ -126,11 +126,6 @@ absl::Status PlaceDetector::ValidateFrame(uint64_t frame_id, const FrameFeatures
   return absl::OkStatus();
 }
 
-std::vector<float> PlaceDetector::PlaceView(const std::vector<float>& descriptor) const {
-  const auto begin = descriptor.begin() + options_.place_view_begin;
-  return std::vector<float>(begin, begin + options_.place_view_size());
-}
-
 void PlaceDetector::AppendToPlace(HeldFrame frame) {
   InsertDescriptor(place_descriptors_, frame.descriptor, &place_hierarchy_);
   place_.push_back(frame.frame_id);
@@ -210,7 +205,8 @@ absl::StatusOr<FrameResult> PlaceDetector::Push(uint64_t frame_id, const FrameFe
     }
     previous_ = HeldFrame{frame_id, features.descriptor};
     previous_has_hue_ = features.has_hue;
-    HeldFrame frame{frame_id, PlaceView(features.descriptor)};
+    const std::span<const float> view = options_.PlaceView(features.descriptor);
+    HeldFrame frame{frame_id, std::vector<float>(view.begin(), view.end())};
 
     if (coherent) {
       if (!window_.has_value()) {  // rule 4

@@ -82,6 +82,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -138,6 +139,10 @@ struct PlaceDetectorOptions {
   int place_view_length = 0;
   int place_view_size() const {
     return place_view_length > 0 ? place_view_length : descriptor_length - place_view_begin;
+  }
+  // The place view of a descriptor of descriptor_length values.
+  std::span<const float> PlaceView(std::span<const float> descriptor) const {
+    return descriptor.subspan(place_view_begin, place_view_size());
   }
 
   // OK, or INVALID_ARGUMENT naming the first offending field.
@@ -229,8 +234,6 @@ class PlaceDetector {
   explicit PlaceDetector(const PlaceDetectorOptions& options) : options_(options) {}
 
   absl::Status ValidateFrame(uint64_t frame_id, const FrameFeatures& features) const;
-  // The place view of a frame's descriptor (a copy).
-  std::vector<float> PlaceView(const std::vector<float>& descriptor) const;
   void AppendToPlace(HeldFrame frame);
   // Moves the reservoir, in order, to the end of `out`.
   void DrainReservoirInto(std::vector<HeldFrame>* out);

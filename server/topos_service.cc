@@ -124,9 +124,9 @@ grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* c
                                            absl::StrCat("frames[", i, "]"), env_->metrics));
       ids.push_back(request->frames(i).sequence_number());
       // The memory holds the detector's place view of each frame.
-      const PlaceDetectorOptions& detector = runtime->settings().detector;
-      const auto view = features.descriptor.begin() + detector.place_view_begin;
-      descriptors.emplace_back(view, view + detector.place_view_size());
+      const std::span<const float> view =
+          runtime->settings().detector.PlaceView(features.descriptor);
+      descriptors.emplace_back(view.begin(), view.end());
     }
     TOPOS_ASSIGN_OR_RETURN(
         DetectedPlace place,
