@@ -8,18 +8,16 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <condition_variable>
 #include <map>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "grpcpp/generic/generic_stub.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "tests/scripting/server_process.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/health_check.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -29,39 +27,6 @@ using topos::v1::NavigateEvent;
 using Clock = std::chrono::steady_clock;
 
 constexpr int kDrainGraceMs = 1500;
-
-// grpc.health.v1.Health/Check for service "": "SERVING", "NOT_SERVING", or
-// "RPC <code>" when the call itself fails (e.g. the port is closed).
-std::string Health(int port) {
-  auto channel =
-      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
-  grpc::GenericStub generic(channel);
-  grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(500));
-  grpc::Slice empty("");
-  grpc::ByteBuffer request(&empty, 1), response;
-  std::mutex mu;
-  std::condition_variable cv;
-  bool done = false;
-  grpc::Status status;
-  generic.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request,
-                    &response, [&](grpc::Status s) {
-                      std::lock_guard<std::mutex> lock(mu);
-                      status = s;
-                      done = true;
-                      cv.notify_one();
-                    });
-  std::unique_lock<std::mutex> lock(mu);
-  cv.wait(lock, [&] { return done; });
-  if (!status.ok()) return "RPC " + std::to_string(status.error_code());
-  std::vector<grpc::Slice> slices;
-  if (!response.Dump(&slices).ok()) return "unreadable";
-  std::string bytes;
-  for (auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
-  if (bytes == std::string("\x08\x01", 2)) return "SERVING";
-  if (bytes == std::string("\x08\x02", 2)) return "NOT_SERVING";
-  return "unexpected response";
-}
 
 using PlaceMembers = std::map<std::string, std::vector<uint64_t>>;
 
@@ -153,7 +118,7 @@ TEST_F(SigtermDrainTest, SigtermDrainsStreamsExitsZeroAndLosesNothingAcknowledge
   ASSERT_EQ(learned.size(), 2u);
   const PlaceMembers places_before = ListAll(stub.get(), map.name());
   ASSERT_EQ(places_before.size(), 2u);
-  ASSERT_EQ(Health(server->port()), "SERVING");
+  ASSERT_EQ(HealthStatus(server->port(), std::chrono::milliseconds(500)), "SERVING");
   grpc::Status stream_status;
   Clock::time_point stream_ended;
   std::thread robot_thread([&] {
@@ -169,7 +134,7 @@ TEST_F(SigtermDrainTest, SigtermDrainsStreamsExitsZeroAndLosesNothingAcknowledge
   server->Signal(SIGTERM);
   std::string health = "SERVING";
   while (health == "SERVING" && Clock::now() - term_at < std::chrono::seconds(5)) {
-    health = Health(server->port());
+    health = HealthStatus(server->port(), std::chrono::milliseconds(500));
   }
   const auto health_after = Clock::now() - term_at;
   EXPECT_NE(health, "SERVING");

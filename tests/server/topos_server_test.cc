@@ -9,12 +9,12 @@
 #include <thread>
 
 #include "google/protobuf/util/message_differencer.h"
-#include "grpcpp/generic/generic_stub.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "prometheus/registry.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/health_check.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -95,33 +95,7 @@ class ToposServerTest : public ::testing::Test {
 };
 
 TEST_F(ToposServerTest, HealthIsServing) {
-  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->port()),
-                                     grpc::InsecureChannelCredentials());
-  grpc::GenericStub generic(channel);
-  grpc::ClientContext context;
-  // grpc.health.v1.HealthCheckRequest{service: ""} is the empty message.
-  grpc::ByteBuffer request, response;
-  grpc::Slice empty("");
-  request = grpc::ByteBuffer(&empty, 1);
-  std::mutex mu;
-  std::condition_variable cv;
-  bool done = false;
-  grpc::Status status;
-  generic.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request,
-                    &response, [&](grpc::Status s) {
-                      std::lock_guard<std::mutex> lock(mu);
-                      status = s;
-                      done = true;
-                      cv.notify_one();
-                    });
-  std::unique_lock<std::mutex> lock(mu);
-  cv.wait(lock, [&] { return done; });
-  ASSERT_TRUE(status.ok()) << status.error_message();
-  std::vector<grpc::Slice> slices;
-  ASSERT_TRUE(response.Dump(&slices).ok());
-  std::string bytes;
-  for (auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
-  EXPECT_EQ(bytes, std::string("\x08\x01", 2)) << "status: SERVING";
+  EXPECT_EQ(HealthStatus(server_->port()), "SERVING");
 }
 
 TEST_F(ToposServerTest, MapCrudAndPagination) {
