@@ -9,7 +9,7 @@ CMAKE_FLAGS ?=
 export CCACHE_BASEDIR := $(CURDIR)
 export CCACHE_NOHASHDIR := 1
 
-.PHONY: all deps configure build test demo bench format clean check-image
+.PHONY: all deps configure build test demo bench format clean check-image thread-safety
 
 all: build
 
@@ -37,6 +37,11 @@ check-image:
 
 bench: build
 	@$(BUILD_DIR)/bin/topos-bench
+
+# clang -Wthread-safety over every file that takes a lock (also a test of
+# make test: thread_safety_check).
+thread-safety: configure
+	@python3 scripts/check-thread-safety.py $(BUILD_DIR)
 
 format:
 	@find core storage server client bench tests -name '*.h' -o -name '*.cc' | xargs clang-format -i

@@ -81,7 +81,7 @@ absl::StatusOr<PanTiltTable> BuildPanTiltTable(int width, int height, double foc
 absl::StatusOr<std::shared_ptr<const PanTiltTable>> PanTiltTableCache::Get(
     int width, int height, double focal_length_px) const {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     for (const auto& table : tables_) {
       if (table->width == width && table->height == height &&
           table->focal_length_px == focal_length_px) {
@@ -94,7 +94,7 @@ absl::StatusOr<std::shared_ptr<const PanTiltTable>> PanTiltTableCache::Get(
   absl::StatusOr<PanTiltTable> built = BuildPanTiltTable(width, height, focal_length_px);
   if (!built.ok()) return built.status();
   auto table = std::make_shared<const PanTiltTable>(*std::move(built));
-  std::lock_guard<std::mutex> lock(mutex_);
+  absl::MutexLock lock(&mutex_);
   for (const auto& existing : tables_) {
     if (existing->width == width && existing->height == height &&
         existing->focal_length_px == focal_length_px) {

@@ -25,12 +25,13 @@
 
 #include <cstddef>
 #include <memory>
-#include <mutex>
 #include <utility>
 #include <vector>
 
 #include "Eigen/Core"
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 
 namespace topos {
 
@@ -97,9 +98,9 @@ class PanTiltTableCache {
 
  private:
   const size_t capacity_;
-  mutable std::mutex mutex_;
+  mutable absl::Mutex mutex_;
   // Insertion order, oldest first; small, so a linear search is fine.
-  mutable std::vector<std::shared_ptr<const PanTiltTable>> tables_;  // guarded by mutex_
+  mutable std::vector<std::shared_ptr<const PanTiltTable>> tables_ ABSL_GUARDED_BY(mutex_);
 };
 
 }  // namespace topos

@@ -18,6 +18,7 @@ PACKAGES=(
   python3-grpcio python3-protobuf python3-numpy
   ros-core-dev libroscpp-dev libsensor-msgs-dev libstd-msgs-dev libcv-bridge-dev python3-roslaunch
   chromium
+  clang
 )
 if [ "${1:-}" = "--image" ]; then
   PACKAGES+=(podman runc)

@@ -45,27 +45,27 @@ absl::StatusOr<topos::v1::Map> MapRegistry::Create(const std::string& map_id,
 
 absl::StatusOr<std::shared_ptr<MapRuntime>> MapRegistry::Get(const std::string& map_id) {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     if (auto it = runtimes_.find(map_id); it != runtimes_.end()) return it->second;
   }
-  std::lock_guard<std::mutex> load_lock(load_mutex_);
+  absl::MutexLock load_lock(&load_mutex_);
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     if (auto it = runtimes_.find(map_id); it != runtimes_.end()) return it->second;
   }
   TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<MapRuntime> loaded,
                          MapRuntime::Load(map_id, store_, metrics_));
   std::shared_ptr<MapRuntime> runtime(std::move(loaded));
-  std::lock_guard<std::mutex> lock(mutex_);
+  absl::MutexLock lock(&mutex_);
   runtimes_[map_id] = runtime;
   return runtime;
 }
 
 absl::Status MapRegistry::Delete(const std::string& map_id) {
-  std::lock_guard<std::mutex> load_lock(load_mutex_);
+  absl::MutexLock load_lock(&load_mutex_);
   std::shared_ptr<MapRuntime> runtime;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     if (auto it = runtimes_.find(map_id); it != runtimes_.end()) {
       TOPOS_RETURN_IF_ERROR(it->second->sessions().MarkDeletedIfIdle());
       runtime = std::move(it->second);
@@ -87,14 +87,14 @@ absl::Status MapRegistry::Delete(const std::string& map_id) {
 void MapRegistry::EndAllWatchers(const absl::Status& why) {
   std::vector<std::shared_ptr<MapRuntime>> runtimes;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     for (const auto& [id, runtime] : runtimes_) runtimes.push_back(runtime);
   }
   for (const auto& runtime : runtimes) runtime->watchers().End(why);
 }
 
 void MapRegistry::Evict(const std::string& map_id) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  absl::MutexLock lock(&mutex_);
   runtimes_.erase(map_id);
 }
 

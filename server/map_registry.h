@@ -10,10 +10,11 @@
 
 #include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "server/map_runtime.h"
 #include "server/metrics.h"
 #include "server/resource_names.h"
@@ -54,10 +55,11 @@ class MapRegistry {
  private:
   storage::MapStore* const store_;
   ServerMetrics* const metrics_;
-  std::mutex mutex_;
-  std::map<std::string, std::shared_ptr<MapRuntime>> runtimes_;  // guarded by mutex_
-  // Serialises loads so two first users of a map load it once.
-  std::mutex load_mutex_;
+  // Serialises loads and deletes so two first users of a map load it once
+  // and a delete never races a load. Taken before mutex_, never after it.
+  absl::Mutex load_mutex_ ABSL_ACQUIRED_BEFORE(mutex_);
+  absl::Mutex mutex_;
+  std::map<std::string, std::shared_ptr<MapRuntime>> runtimes_ ABSL_GUARDED_BY(mutex_);
 };
 
 }  // namespace topos::server

@@ -5,19 +5,19 @@
 namespace topos::server {
 
 bool StreamSlots::AcquireStream() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  absl::MutexLock lock(&mutex_);
   if (streams_ >= limits_.max_streams) return false;
   ++streams_;
   return true;
 }
 
 void StreamSlots::ReleaseStream() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  absl::MutexLock lock(&mutex_);
   --streams_;
 }
 
 bool StreamSlots::AcquireRobot(const std::string& robot_id) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  absl::MutexLock lock(&mutex_);
   int& count = robots_[robot_id];
   if (count >= limits_.max_streams_per_robot) return false;
   ++count;
@@ -25,7 +25,7 @@ bool StreamSlots::AcquireRobot(const std::string& robot_id) {
 }
 
 void StreamSlots::ReleaseRobot(const std::string& robot_id) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  absl::MutexLock lock(&mutex_);
   if (auto it = robots_.find(robot_id); it != robots_.end() && --it->second <= 0) {
     robots_.erase(it);
   }

@@ -9,10 +9,11 @@
 #include <atomic>
 #include <cstdint>
 #include <map>
-#include <mutex>
 #include <string>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
 #include "server/image_decoder.h"
 #include "server/map_registry.h"
 #include "server/metrics.h"
@@ -60,9 +61,9 @@ class StreamSlots {
 
  private:
   const ServiceLimits limits_;
-  std::mutex mutex_;
-  int streams_ = 0;                    // guarded by mutex_
-  std::map<std::string, int> robots_;  // guarded by mutex_
+  absl::Mutex mutex_;
+  int streams_ ABSL_GUARDED_BY(mutex_) = 0;
+  std::map<std::string, int> robots_ ABSL_GUARDED_BY(mutex_);
 };
 
 struct ServiceEnv {

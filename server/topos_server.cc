@@ -1,11 +1,12 @@
 #include "server/topos_server.h"
 
 #include <chrono>
-#include <mutex>
 #include <string>
 #include <utility>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "base/status_macros.h"
 #include "base/version.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
@@ -32,8 +33,10 @@ struct ToposServer::Impl {
   std::unique_ptr<prometheus::Exposer> exposer;
   int port = 0;
   int metrics_port = 0;
-  std::mutex shutdown_mutex;
-  bool shut_down = false;
+  // Shutdown runs once: callers (main, tests, the destructor) may call it
+  // again, from any thread.
+  absl::Mutex shutdown_mutex;
+  bool shut_down ABSL_GUARDED_BY(shutdown_mutex) = false;
 };
 
 ToposServer::ToposServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -93,7 +96,7 @@ int ToposServer::metrics_port() const { return impl_->metrics_port; }
 ServerMetrics& ToposServer::metrics() { return *impl_->metrics; }
 
 void ToposServer::Shutdown() {
-  std::lock_guard<std::mutex> lock(impl_->shutdown_mutex);
+  absl::MutexLock lock(&impl_->shutdown_mutex);
   if (impl_->shut_down) return;
   impl_->shut_down = true;
   impl_->env->draining = true;

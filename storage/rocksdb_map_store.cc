@@ -6,13 +6,14 @@
 // has it is opened.
 #include <filesystem>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "base/status_macros.h"
 #include "rocksdb/db.h"
 #include "rocksdb/options.h"
@@ -101,9 +102,10 @@ class RocksDbMapStore final : public MapStore {
                                                         const rocksdb::Snapshot* snapshot);
   absl::Status Commit(rocksdb::WriteBatch* batch, bool sync, const std::string& what);
   // ALREADY_EXISTS when `map_id` is taken; otherwise batches the put of
-  // `map`. create_mutex_ held.
+  // `map`.
   absl::Status BatchNewMapLocked(const std::string& map_id, const topos::v1::Map& map,
-                                 rocksdb::WriteBatch* batch);
+                                 rocksdb::WriteBatch* batch)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(create_mutex_);
 
   std::unique_ptr<rocksdb::DB> db_;
   std::vector<rocksdb::ColumnFamilyHandle*> handles_;  // owned; destroyed before db_
@@ -111,7 +113,7 @@ class RocksDbMapStore final : public MapStore {
   rocksdb::ColumnFamilyHandle* meta_ = nullptr;
   // Serialises the check-then-write of CreateMap/ImportMap/DeleteMap so two
   // creators of one id cannot both succeed.
-  std::mutex create_mutex_;
+  absl::Mutex create_mutex_;
 };
 
 absl::StatusOr<std::unique_ptr<MapStore>> RocksDbMapStore::Open(const std::string& path,
@@ -252,7 +254,7 @@ absl::Status RocksDbMapStore::BatchNewMapLocked(const std::string& map_id,
 
 absl::Status RocksDbMapStore::CreateMap(const std::string& map_id, const topos::v1::Map& map,
                                         const std::string& request_id) {
-  std::lock_guard<std::mutex> lock(create_mutex_);
+  absl::MutexLock lock(&create_mutex_);
   rocksdb::WriteBatch batch;
   TOPOS_RETURN_IF_ERROR(BatchNewMapLocked(map_id, map, &batch));
   if (!request_id.empty()) {
@@ -308,7 +310,7 @@ absl::StatusOr<std::vector<std::pair<std::string, topos::v1::Map>>> RocksDbMapSt
 }
 
 absl::Status RocksDbMapStore::DeleteMap(const std::string& map_id) {
-  std::lock_guard<std::mutex> lock(create_mutex_);
+  absl::MutexLock lock(&create_mutex_);
   TOPOS_ASSIGN_OR_RETURN(std::optional<std::string> existing,
                          ReadSealed(maps_, map_id, absl::StrCat("map ", map_id), nullptr));
   if (!existing.has_value()) {
@@ -452,7 +454,7 @@ absl::StatusOr<topos::v1::MapArchive> RocksDbMapStore::ExportMap(const std::stri
 
 absl::Status RocksDbMapStore::ImportMap(const std::string& map_id, const std::string& name,
                                         const topos::v1::MapArchive& archive) {
-  std::lock_guard<std::mutex> lock(create_mutex_);
+  absl::MutexLock lock(&create_mutex_);
   topos::v1::Map map = archive.map();
   map.set_name(name);
   rocksdb::WriteBatch batch;

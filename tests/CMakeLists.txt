@@ -70,3 +70,10 @@ if(TARGET topos_ros)
   add_dependencies(ros_ros_bridge_test topos_ros_bridge)
   gtest_discover_tests(ros_ros_bridge_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()
+
+# clang's thread-safety analysis over every file that takes a lock: the
+# ABSL_GUARDED_BY annotations are checked, not comments
+# (scripts/check-thread-safety.py; also `make thread-safety`).
+add_test(NAME thread_safety_check
+  COMMAND python3 ${CMAKE_SOURCE_DIR}/scripts/check-thread-safety.py ${CMAKE_BINARY_DIR})
+set_tests_properties(thread_safety_check PROPERTIES TIMEOUT 900)
