@@ -46,14 +46,22 @@ WatchMapReactor::WatchMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
                                  const topos::v1::WatchMapRequest* request)
     : env_(env) {
   if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
-    finish_called_ = true;
-    Finish(rpc_timer_.Record(*refused));
+    EndWith(*refused);
     return;
   }
-  setup_pending_ = true;
+  {
+    absl::MutexLock lock(&mutex_);
+    setup_pending_ = true;
+  }
   env_->pool->Submit([this, name = request->map(), frames = request->include_frame_results()] {
     Register(name, frames);
   });
+}
+
+void WatchMapReactor::Run(ReactorActions actions) {
+  if (actions.start_write) StartWrite(&write_buffer_);
+  // Last: Finish may run OnDone, which deletes this.
+  if (actions.finish.has_value()) Finish(rpc_timer_.Record(*actions.finish));
 }
 
 void WatchMapReactor::Register(std::string map_name, bool include_frame_results) {
@@ -71,16 +79,16 @@ void WatchMapReactor::Register(std::string map_name, bool include_frame_results)
     watcher.on_end = [this](const absl::Status& why) { EndFromMap(why); };
     watcher_id = (*runtime)->watchers().Add(std::move(watcher));
   }
-  bool finish = false;
+  ReactorActions actions;
   bool remove = false;
   bool live = false;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     if (!watcher_id.ok()) {
       setup_pending_ = false;
       ended_ = true;
       end_status_ = ToGrpcStatus(watcher_id.status());
-      finish = ShouldFinishLocked();
+      FinishLocked(&actions);
     } else if (ended_) {
       // Cancelled while registering, or the map ended the watch already
       // (then on_end ran and the id is gone; removing it is a no-op).
@@ -96,105 +104,106 @@ void WatchMapReactor::Register(std::string map_name, bool include_frame_results)
   }
   if (remove) {
     (*runtime)->watchers().Remove(*watcher_id);
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     watcher_id_ = 0;
-    finish = ShouldFinishLocked();
+    FinishLocked(&actions);
   }
   if (live) {
     // Initial metadata tells the client the watch is registered: every
     // event published from now on reaches it. Sent before any write (Enqueue
     // only queues until `registered_`), so it is never sent twice.
     StartSendInitialMetadata();
-    bool start_write = false;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      setup_pending_ = false;
-      registered_ = true;
-      StartNextWriteLocked(&start_write);
-      finish = ShouldFinishLocked();
-    }
-    if (start_write) StartWrite(&write_buffer_);
+    absl::MutexLock lock(&mutex_);
+    setup_pending_ = false;
+    registered_ = true;
+    WriteLocked(&actions);
+    FinishLocked(&actions);
   }
-  if (finish) Finish(rpc_timer_.Record(end_status_));
+  Run(std::move(actions));
 }
 
 void WatchMapReactor::Enqueue(const topos::v1::NavigateEvent& event) {
-  bool start_write = false;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     if (ended_) return;
     if (queue_.size() >= kMaxQueuedEvents) {
       queue_.pop_front();
       env_->metrics->CountBackpressure();
     }
     queue_.push_back(event);
-    StartNextWriteLocked(&start_write);
+    WriteLocked(&actions);
   }
-  if (start_write) StartWrite(&write_buffer_);
+  Run(std::move(actions));
 }
 
 void WatchMapReactor::EndFromMap(const absl::Status& why) {
   // Called by the runtime, under its watcher lock; the watcher is already
   // forgotten there, so nothing is left to remove.
-  bool finish = false;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     if (!ended_) {
       ended_ = true;
       end_status_ = ToGrpcStatus(why);
     }
     queue_.clear();
     watcher_id_ = 0;
-    finish = ShouldFinishLocked();
+    FinishLocked(&actions);
   }
-  if (finish) Finish(rpc_timer_.Record(end_status_));
+  Run(std::move(actions));
 }
 
-void WatchMapReactor::StartNextWriteLocked(bool* start_write) {
+void WatchMapReactor::WriteLocked(ReactorActions* actions) {
   if (!registered_ || write_in_flight_ || ended_ || queue_.empty()) return;
   write_buffer_ = std::move(queue_.front());
   queue_.pop_front();
   write_in_flight_ = true;
-  *start_write = true;
+  actions->start_write = true;
 }
 
-bool WatchMapReactor::ShouldFinishLocked() {
-  if (finish_called_ || !ended_ || setup_pending_ || write_in_flight_ || watcher_id_ != 0) {
-    return false;
-  }
+void WatchMapReactor::FinishLocked(ReactorActions* actions) {
+  if (finish_called_ || !ended_ || setup_pending_ || write_in_flight_ || watcher_id_ != 0) return;
   finish_called_ = true;
-  return true;
+  actions->finish = end_status_;
 }
 
 void WatchMapReactor::OnWriteDone(bool ok) {
-  bool start_write = false;
+  const grpc::Status client_gone(grpc::StatusCode::CANCELLED, "the client went away");
+  ReactorActions actions;
   bool end = false;
-  bool finish = false;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     write_in_flight_ = false;
     if (!ok && !ended_) {
+      // Ended here already, so no Enqueue starts a write before EndWith.
       end = true;
       ended_ = true;
-      end_status_ = grpc::Status(grpc::StatusCode::CANCELLED, "the client went away");
+      end_status_ = client_gone;
     } else if (ok) {
-      StartNextWriteLocked(&start_write);
+      WriteLocked(&actions);
     }
     // Already ended (OnCancel ran while this write was in flight): OnCancel
     // could not finish then, so this is the last chance to.
-    if (ended_ && !end) finish = ShouldFinishLocked();
+    if (ended_ && !end) FinishLocked(&actions);
   }
-  if (start_write) StartWrite(&write_buffer_);
-  if (end) OnCancel();
-  if (finish) Finish(rpc_timer_.Record(end_status_));
+  if (end) {
+    EndWith(client_gone);  // nothing to start or finish in `actions`
+    return;
+  }
+  Run(std::move(actions));
 }
 
 void WatchMapReactor::OnCancel() {
+  EndWith(grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled"));
+}
+
+void WatchMapReactor::EndWith(const grpc::Status& status) {
   std::shared_ptr<MapRuntime> runtime;
   int watcher_id = 0;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!ended_) end_status_ = grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled");
+    absl::MutexLock lock(&mutex_);
+    if (!ended_) end_status_ = status;
     ended_ = true;
     runtime = runtime_;
     watcher_id = watcher_id_;
@@ -202,13 +211,13 @@ void WatchMapReactor::OnCancel() {
   // Outside mutex_: Publish holds the watcher lock while calling Enqueue,
   // which takes mutex_.
   if (watcher_id != 0) runtime->watchers().Remove(watcher_id);
-  bool finish = false;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     watcher_id_ = 0;
-    finish = ShouldFinishLocked();
+    FinishLocked(&actions);
   }
-  if (finish) Finish(rpc_timer_.Record(end_status_));
+  Run(std::move(actions));
 }
 
 void WatchMapReactor::OnDone() {
@@ -223,11 +232,23 @@ ExportMapReactor::ExportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*
                                    const topos::v1::ExportMapRequest* request)
     : env_(env) {
   if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
-    finish_called_ = true;
-    Finish(rpc_timer_.Record(*refused));
+    ReactorActions actions;
+    {
+      absl::MutexLock lock(&mutex_);
+      preparing_ = false;
+      error_ = *refused;
+      NextLocked(&actions);
+    }
+    Run(std::move(actions));
     return;
   }
   env_->pool->Submit([this, name = request->name()] { Prepare(name); });
+}
+
+void ExportMapReactor::Run(ReactorActions actions) {
+  if (actions.start_write) StartWrite(&write_buffer_);
+  // Last: Finish may run OnDone, which deletes this.
+  if (actions.finish.has_value()) Finish(rpc_timer_.Record(*actions.finish));
 }
 
 void ExportMapReactor::Prepare(std::string map_name) {
@@ -255,59 +276,53 @@ void ExportMapReactor::Prepare(std::string map_name) {
     chunks.push_back(std::move(trailer));
     return absl::OkStatus();
   }();
-  bool start_write = false;
-  std::optional<grpc::Status> finish;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     preparing_ = false;
     if (!status.ok()) error_ = ToGrpcStatus(status);
     chunks_ = std::move(chunks);
-    NextLocked(&start_write, &finish);
+    NextLocked(&actions);
   }
-  if (start_write) StartWrite(&chunks_[next_chunk_ - 1]);
-  if (finish) Finish(rpc_timer_.Record(*finish));
+  Run(std::move(actions));
 }
 
-void ExportMapReactor::NextLocked(bool* start_write, std::optional<grpc::Status>* finish) {
+void ExportMapReactor::NextLocked(ReactorActions* actions) {
   if (finish_called_ || preparing_ || write_in_flight_) return;
   if (!error_.has_value() && cancelled_) {
     error_ = grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled");
   }
   if (!error_.has_value() && next_chunk_ < chunks_.size()) {
-    ++next_chunk_;
+    write_buffer_ = std::move(chunks_[next_chunk_++]);
     write_in_flight_ = true;
-    *start_write = true;
+    actions->start_write = true;
     return;
   }
   finish_called_ = true;
-  *finish = error_.value_or(grpc::Status::OK);
+  actions->finish = error_.value_or(grpc::Status::OK);
 }
 
 void ExportMapReactor::OnWriteDone(bool ok) {
-  bool start_write = false;
-  std::optional<grpc::Status> finish;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     write_in_flight_ = false;
     if (!ok && !error_.has_value()) {
       error_ = grpc::Status(grpc::StatusCode::CANCELLED, "the client went away");
     }
-    NextLocked(&start_write, &finish);
+    NextLocked(&actions);
   }
-  // chunks_ is not modified after Prepare, so the pointer stays valid.
-  if (start_write) StartWrite(&chunks_[next_chunk_ - 1]);
-  if (finish) Finish(rpc_timer_.Record(*finish));
+  Run(std::move(actions));
 }
 
 void ExportMapReactor::OnCancel() {
-  bool start_write = false;
-  std::optional<grpc::Status> finish;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     cancelled_ = true;
-    NextLocked(&start_write, &finish);
+    NextLocked(&actions);
   }
-  if (finish) Finish(rpc_timer_.Record(*finish));
+  Run(std::move(actions));
 }
 
 void ExportMapReactor::OnDone() {
@@ -322,11 +337,30 @@ ImportMapReactor::ImportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*
                                    topos::v1::Map* response)
     : env_(env), context_(context), response_(response) {
   if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
-    finish_called_ = true;
-    Finish(rpc_timer_.Record(*refused));
+    End(*std::move(refused));
     return;
   }
   StartRead(&read_buffer_);
+}
+
+void ImportMapReactor::Run(ReactorActions actions) {
+  // Reads are started by OnReadDone itself (one at a time; no shared state).
+  if (actions.finish.has_value()) Finish(rpc_timer_.Record(*actions.finish));
+}
+
+void ImportMapReactor::FinishLocked(grpc::Status status, ReactorActions* actions) {
+  if (finish_called_) return;
+  finish_called_ = true;
+  actions->finish = std::move(status);
+}
+
+void ImportMapReactor::End(grpc::Status status) {
+  ReactorActions actions;
+  {
+    absl::MutexLock lock(&mutex_);
+    FinishLocked(std::move(status), &actions);
+  }
+  Run(std::move(actions));
 }
 
 absl::Status ImportMapReactor::Accept(const topos::v1::ImportMapRequest& request) {
@@ -409,34 +443,21 @@ void ImportMapReactor::OnReadDone(bool ok) {
       StartRead(&read_buffer_);
       return;
     }
-    if (!ClaimFinish()) return;
-    Finish(rpc_timer_.Record(ToGrpcStatus(accepted)));
+    End(ToGrpcStatus(accepted));
     return;
   }
   // The client half-closed (or the call was cancelled).
   if (expect_ != Expect::kEnd) {
-    if (!ClaimFinish()) return;
-    Finish(rpc_timer_.Record(
-        grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                     "chunk.trailer: the stream ended before the archive trailer")));
+    End(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                     "chunk.trailer: the stream ended before the archive trailer"));
     return;
   }
   env_->pool->Submit([this] {
     // A client that gave up must not find the map created behind its back.
     absl::Status status =
         context_->IsCancelled() ? absl::CancelledError("the import was cancelled") : Commit();
-    // Finish outside mutex_: it may run OnDone (delete this) on another
-    // thread before a lock held here would be released.
-    if (!ClaimFinish()) return;
-    Finish(rpc_timer_.Record(ToGrpcStatus(status)));
+    End(ToGrpcStatus(status));
   });
-}
-
-bool ImportMapReactor::ClaimFinish() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (finish_called_) return false;
-  finish_called_ = true;
-  return true;
 }
 
 void ImportMapReactor::OnCancel() {

@@ -4,20 +4,22 @@
 // write in flight, does its blocking work (map loading, RocksDB snapshots,
 // imports) on the WorkerPool, and deletes itself in OnDone. Thread-safe as
 // gRPC requires: reactions and worker tasks synchronise on the reactor's
-// mutex, and Finish is called exactly once, when nothing else can touch the
-// reactor any more.
+// mutex and decide as server/reactor_actions.h says, so Finish is called
+// exactly once, when nothing else can touch the reactor any more.
 #ifndef TOPOS_SERVER_MAP_STREAM_REACTORS_H_
 #define TOPOS_SERVER_MAP_STREAM_REACTORS_H_
 
 #include <cstdint>
 #include <deque>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "grpcpp/grpcpp.h"
+#include "server/reactor_actions.h"
 #include "server/rpc_timer.h"
 #include "server/service_env.h"
 #include "topos/v1/topos_service.grpc.pb.h"
@@ -43,28 +45,38 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   void OnDone() override;
 
  private:
-  void Register(std::string map_name, bool include_frame_results);
-  void Enqueue(const topos::v1::NavigateEvent& event);
+  // The worker task: finds the map and registers the watcher.
+  void Register(std::string map_name, bool include_frame_results) ABSL_LOCKS_EXCLUDED(mutex_);
+  // The watcher's callbacks, called by the map under its watcher lock.
+  void Enqueue(const topos::v1::NavigateEvent& event) ABSL_LOCKS_EXCLUDED(mutex_);
   // The map ended the watch (deleted, draining).
-  void EndFromMap(const absl::Status& why);
-  // Called with mutex_ held; returns true if the caller must call Finish.
-  bool ShouldFinishLocked();
-  void StartNextWriteLocked(bool* start_write);
+  void EndFromMap(const absl::Status& why) ABSL_LOCKS_EXCLUDED(mutex_);
+  // Ends the watch from this side (refused, cancelled, client gone) with
+  // `status` unless it has ended already: removes the watcher (outside
+  // mutex_) and finishes when nothing is in flight.
+  void EndWith(const grpc::Status& status) ABSL_LOCKS_EXCLUDED(mutex_);
+  void Run(ReactorActions actions) ABSL_LOCKS_EXCLUDED(mutex_);
+  // Starts the next write once registered, unless one is in flight.
+  void WriteLocked(ReactorActions* actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Finishes once ended, registered or refused, no write in flight and no
+  // watcher left on the map.
+  void FinishLocked(ReactorActions* actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
 
   RpcTimer rpc_timer_{"WatchMap"};
   ServiceEnv* const env_;
+  // Set by the constructor before any reaction can run; read-only after.
   bool holds_stream_slot_ = false;
-  std::mutex mutex_;
-  std::shared_ptr<MapRuntime> runtime_;         // guarded by mutex_
-  int watcher_id_ = 0;                          // guarded by mutex_; 0 = none
-  bool setup_pending_ = false;                  // guarded by mutex_
-  bool registered_ = false;                     // guarded by mutex_; metadata sent
-  bool ended_ = false;                          // guarded by mutex_
-  bool finish_called_ = false;                  // guarded by mutex_
-  bool write_in_flight_ = false;                // guarded by mutex_
-  grpc::Status end_status_;                     // guarded by mutex_
-  std::deque<topos::v1::NavigateEvent> queue_;  // guarded by mutex_
-  topos::v1::NavigateEvent write_buffer_;       // owned by the write in flight
+  topos::v1::NavigateEvent write_buffer_;  // owned by the write in flight
+  absl::Mutex mutex_;
+  std::shared_ptr<MapRuntime> runtime_ ABSL_GUARDED_BY(mutex_);
+  int watcher_id_ ABSL_GUARDED_BY(mutex_) = 0;  // 0 = none
+  bool setup_pending_ ABSL_GUARDED_BY(mutex_) = false;
+  bool registered_ ABSL_GUARDED_BY(mutex_) = false;  // metadata sent
+  bool ended_ ABSL_GUARDED_BY(mutex_) = false;
+  bool finish_called_ ABSL_GUARDED_BY(mutex_) = false;
+  bool write_in_flight_ ABSL_GUARDED_BY(mutex_) = false;
+  grpc::Status end_status_ ABSL_GUARDED_BY(mutex_);
+  std::deque<topos::v1::NavigateEvent> queue_ ABSL_GUARDED_BY(mutex_);
 };
 
 // Streams a map's archive: header, data chunks of at most kChunkBytes (and
@@ -83,21 +95,26 @@ class ExportMapReactor final : public grpc::ServerWriteReactor<topos::v1::MapArc
   void OnDone() override;
 
  private:
-  void Prepare(std::string map_name);
-  // With mutex_ held: the next action.
-  void NextLocked(bool* start_write, std::optional<grpc::Status>* finish);
+  // The worker task: snapshots the map and cuts the archive into chunks.
+  void Prepare(std::string map_name) ABSL_LOCKS_EXCLUDED(mutex_);
+  void Run(ReactorActions actions) ABSL_LOCKS_EXCLUDED(mutex_);
+  // Once prepared and with no write in flight: the next chunk's write, or
+  // (all written, an error, or cancelled) Finish.
+  void NextLocked(ReactorActions* actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
 
   RpcTimer rpc_timer_{"ExportMap"};
   ServiceEnv* const env_;
+  // Set by the constructor before any reaction can run; read-only after.
   bool holds_stream_slot_ = false;
-  std::mutex mutex_;
-  bool preparing_ = true;                           // guarded by mutex_
-  bool cancelled_ = false;                          // guarded by mutex_
-  bool write_in_flight_ = false;                    // guarded by mutex_
-  bool finish_called_ = false;                      // guarded by mutex_
-  std::optional<grpc::Status> error_;               // guarded by mutex_
-  std::vector<topos::v1::MapArchiveChunk> chunks_;  // guarded by mutex_
-  size_t next_chunk_ = 0;                           // guarded by mutex_
+  topos::v1::MapArchiveChunk write_buffer_;  // owned by the write in flight
+  absl::Mutex mutex_;
+  bool preparing_ ABSL_GUARDED_BY(mutex_) = true;
+  bool cancelled_ ABSL_GUARDED_BY(mutex_) = false;
+  bool write_in_flight_ ABSL_GUARDED_BY(mutex_) = false;
+  bool finish_called_ ABSL_GUARDED_BY(mutex_) = false;
+  std::optional<grpc::Status> error_ ABSL_GUARDED_BY(mutex_);
+  std::vector<topos::v1::MapArchiveChunk> chunks_ ABSL_GUARDED_BY(mutex_);
+  size_t next_chunk_ ABSL_GUARDED_BY(mutex_) = 0;
 };
 
 // Receives target, header, data chunks and trailer; verifies size and
@@ -111,17 +128,20 @@ class ImportMapReactor final : public grpc::ServerReadReactor<topos::v1::ImportM
   void OnDone() override;
 
  private:
-  // Sets finish_called_ once; true for the caller that must call Finish
-  // (outside mutex_).
-  bool ClaimFinish();
   // Applies one message; an error ends the call.
   absl::Status Accept(const topos::v1::ImportMapRequest& request);
   absl::Status Commit();
+  // Finishes the call with `status` unless it is finished already.
+  void End(grpc::Status status) ABSL_LOCKS_EXCLUDED(mutex_);
+  void Run(ReactorActions actions) ABSL_LOCKS_EXCLUDED(mutex_);
+  void FinishLocked(grpc::Status status, ReactorActions* actions)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
 
   RpcTimer rpc_timer_{"ImportMap"};
   ServiceEnv* const env_;
   grpc::CallbackServerContext* const context_;
   topos::v1::Map* const response_;
+  // Set by the constructor before any reaction can run; read-only after.
   bool holds_stream_slot_ = false;
   topos::v1::ImportMapRequest read_buffer_;
   // Only touched from OnReadDone (one read at a time) and then the commit
@@ -131,8 +151,8 @@ class ImportMapReactor final : public grpc::ServerReadReactor<topos::v1::ImportM
   std::string data_;
   uint32_t crc_ = 0;
   topos::v1::MapArchiveTrailer trailer_;
-  std::mutex mutex_;
-  bool finish_called_ = false;  // guarded by mutex_
+  absl::Mutex mutex_;
+  bool finish_called_ ABSL_GUARDED_BY(mutex_) = false;
 };
 
 }  // namespace topos::server

@@ -1,6 +1,7 @@
 #include "server/navigate_reactor.h"
 
 #include <algorithm>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -15,9 +16,9 @@ namespace topos::server {
 NavigateReactor::NavigateReactor(ServiceEnv* env, grpc::CallbackServerContext* context)
     : env_(env), context_(context) {
   env_->metrics->active_streams().Increment();
-  Actions actions;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     if (env_->draining.load()) {
       EndLocked(grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"),
                 &actions);
@@ -28,82 +29,86 @@ NavigateReactor::NavigateReactor(ServiceEnv* env, grpc::CallbackServerContext* c
                 &actions);
     } else {
       holds_stream_slot_ = true;
-      read_in_flight_ = true;
       actions.start_read = true;
     }
   }
   Run(std::move(actions));
 }
 
-void NavigateReactor::Run(Actions actions) {
+void NavigateReactor::Run(ReactorActions actions) {
   if (actions.start_read) StartRead(&read_buffer_);
   if (actions.start_write) StartWrite(&write_buffer_);
-  if (actions.schedule_work) env_->pool->Submit([this] { Work(); });
+  if (actions.start_work) env_->pool->Submit([this] { Work(); });
   // Last: Finish may run OnDone, which deletes this.
   if (actions.finish.has_value()) Finish(rpc_timer_.Record(*actions.finish));
 }
 
-void NavigateReactor::ScheduleLocked(Actions* actions) {
-  if (worker_scheduled_ || session_closed_) return;
-  worker_scheduled_ = true;
-  actions->schedule_work = true;
+void NavigateReactor::AdvanceLocked(Phase to) {
+  if (phase_ < to) phase_ = to;
 }
 
-void NavigateReactor::WriteLocked(Actions* actions) {
-  if (write_in_flight_ || finish_called_ || outbox_.empty()) return;
+void NavigateReactor::ScheduleLocked(ReactorActions* actions) {
+  if (worker_scheduled_ || phase_ >= Phase::kClosed) return;
+  worker_scheduled_ = true;
+  actions->start_work = true;
+}
+
+void NavigateReactor::WriteLocked(ReactorActions* actions) {
+  if (write_in_flight_ || phase_ == Phase::kFinished || outbox_.empty()) return;
   write_buffer_ = std::move(outbox_.front());
   outbox_.pop_front();
   write_in_flight_ = true;
   actions->start_write = true;
 }
 
-void NavigateReactor::FinishLocked(Actions* actions) {
-  // Finish once the session is closed and stored (no task touches this
-  // any more) and every event is written (or the client is gone).
-  if (finish_called_ || !end_status_.has_value() || worker_scheduled_ || write_in_flight_) return;
+void NavigateReactor::FinishLocked(ReactorActions* actions) {
+  // A worker task that is queued or running may still touch this (it is
+  // also what moves kEnding to kClosed).
+  if (phase_ < Phase::kEnding || phase_ == Phase::kFinished) return;
+  if (worker_scheduled_ || write_in_flight_) return;
   if (!outbox_.empty() && !cancelled_) return;
-  if (holds_stream_slot_ && !session_closed_) return;
-  finish_called_ = true;
-  actions->finish = *end_status_;
+  if (holds_stream_slot_ && phase_ != Phase::kClosed) return;
+  phase_ = Phase::kFinished;
+  actions->finish = end_status_;
 }
 
-void NavigateReactor::EndLocked(grpc::Status status, Actions* actions) {
-  if (!end_status_.has_value()) end_status_ = std::move(status);
-  reads_done_ = true;
+void NavigateReactor::EndLocked(grpc::Status status, ReactorActions* actions) {
+  if (phase_ < Phase::kEnding) {
+    end_status_ = std::move(status);
+    phase_ = Phase::kEnding;
+  }
   ScheduleLocked(actions);  // closes the session, if any
   FinishLocked(actions);
 }
 
 void NavigateReactor::OnReadDone(bool ok) {
-  Actions actions;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    read_in_flight_ = false;
+    absl::MutexLock lock(&mutex_);
     if (!ok) {
       // The client half-closed, or the call ended (cancelled, connection
       // lost, server shutdown): a read fails either way. Only a half-close
       // may close the robot's open place as at the end of a run; a call
       // that ended keeps it for the resume.
-      reads_done_ = true;
+      AdvanceLocked(Phase::kInputDone);
       if (context_->IsCancelled()) cancelled_ = true;
       ScheduleLocked(&actions);
       FinishLocked(&actions);
-    } else if (!first_message_seen_ && !read_buffer_.has_open()) {
+    } else if (phase_ >= Phase::kEnding) {
+      // Ending already; drop what arrives.
+    } else if (phase_ == Phase::kAwaitingOpen && !read_buffer_.has_open()) {
       EndLocked(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
                              "the first NavigateRequest must carry `open`"),
                 &actions);
-    } else if (end_status_.has_value()) {
-      // Ending already; drop what arrives.
     } else {
       // The robot's stream slot is claimed by the worker once the header is
       // validated (OpenSession), never here on unchecked input.
-      first_message_seen_ = true;
+      AdvanceLocked(Phase::kStreaming);
       inbox_.push_back(std::move(read_buffer_));
       read_buffer_.Clear();
       env_->metrics->stream_queue_depth().Increment();
       ScheduleLocked(&actions);
       if (static_cast<int>(inbox_.size()) < env_->limits.stream_queue_depth) {
-        read_in_flight_ = true;
         actions.start_read = true;
       } else {
         reads_paused_ = true;
@@ -115,9 +120,9 @@ void NavigateReactor::OnReadDone(bool ok) {
 }
 
 void NavigateReactor::OnWriteDone(bool ok) {
-  Actions actions;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     write_in_flight_ = false;
     if (!ok) {
       // The client is gone; treat as a cancel.
@@ -127,7 +132,7 @@ void NavigateReactor::OnWriteDone(bool ok) {
     } else {
       WriteLocked(&actions);
       // Room in the outbox again: processing may go on.
-      if (!inbox_.empty() || reads_done_) ScheduleLocked(&actions);
+      if (!inbox_.empty() || phase_ >= Phase::kInputDone) ScheduleLocked(&actions);
       FinishLocked(&actions);
     }
   }
@@ -135,9 +140,9 @@ void NavigateReactor::OnWriteDone(bool ok) {
 }
 
 void NavigateReactor::OnCancel() {
-  Actions actions;
+  ReactorActions actions;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     cancelled_ = true;
     env_->metrics->stream_queue_depth().Decrement(static_cast<double>(inbox_.size()));
     inbox_.clear();  // not processed; the robot resends them after resuming
@@ -148,7 +153,7 @@ void NavigateReactor::OnCancel() {
 
 void NavigateReactor::OnDone() {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     env_->metrics->stream_queue_depth().Decrement(static_cast<double>(inbox_.size()));
     if (!robot_slot_.empty()) env_->slots.ReleaseRobot(robot_slot_);
   }
@@ -171,7 +176,7 @@ absl::Status NavigateReactor::OpenSession(const topos::v1::OpenSession& open,
                                                      " Navigate streams open"));
   }
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     robot_slot_ = open.robot_id();
   }
   // Acknowledge often enough for the client's window (navigate.proto,
@@ -186,7 +191,7 @@ absl::Status NavigateReactor::OpenSession(const topos::v1::OpenSession& open,
   absl::StatusOr<std::unique_ptr<RobotSession>> session =
       RobotSession::Open(std::move(runtime), open, session_options, env_->metrics);
   if (!session.ok()) {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     env_->slots.ReleaseRobot(robot_slot_);
     robot_slot_.clear();
     return session.status();
@@ -219,53 +224,53 @@ absl::Status NavigateReactor::Handle(const topos::v1::NavigateRequest& request,
 
 void NavigateReactor::Work() {
   while (true) {
+    // What to do next, decided under the lock.
     std::optional<topos::v1::NavigateRequest> request;
     bool close = false;
-    bool finish_stream = false;
+    bool close_open_place = false;
+    bool idle = false;
+    ReactorActions actions;
     {
-      Actions actions;
-      std::unique_lock<std::mutex> lock(mutex_);
+      absl::MutexLock lock(&mutex_);
       const bool outbox_full = static_cast<int>(outbox_.size()) >= env_->limits.max_pending_events;
-      if (!inbox_.empty() && !end_status_.has_value() && !outbox_full) {
+      if (phase_ < Phase::kEnding && !inbox_.empty() && !outbox_full) {
         request = std::move(inbox_.front());
         inbox_.pop_front();
         env_->metrics->stream_queue_depth().Decrement();
-        if (reads_paused_ && !reads_done_ &&
+        if (reads_paused_ && phase_ <= Phase::kStreaming &&
             static_cast<int>(inbox_.size()) < env_->limits.stream_queue_depth) {
           reads_paused_ = false;
-          read_in_flight_ = true;
           actions.start_read = true;
         }
-      } else if ((reads_done_ || end_status_.has_value()) && (inbox_.empty() || end_status_) &&
-                 !session_closed_) {
+      } else if ((phase_ == Phase::kInputDone && inbox_.empty()) || phase_ == Phase::kEnding) {
         close = true;
         // IsCancelled again: the cancel may have become known since the
         // failed read.
-        finish_stream = !cancelled_ && !end_status_.has_value() && !context_->IsCancelled();
+        close_open_place =
+            !cancelled_ && phase_ == Phase::kInputDone && !context_->IsCancelled();
       } else {
         // Idle, or paused on a full outbox (OnWriteDone reschedules).
+        idle = true;
         worker_scheduled_ = false;
         FinishLocked(&actions);
-        lock.unlock();
-        Run(std::move(actions));
-        return;  // `this` may be gone
       }
-      lock.unlock();
-      Run(std::move(actions));  // never a Finish here: worker_scheduled_ is set
     }
+    // A Finish only when idle: otherwise worker_scheduled_ is still set.
+    Run(std::move(actions));
+    if (idle) return;  // `this` may be gone
 
     std::vector<topos::v1::NavigateEvent> events;
     absl::Status status;
     if (request.has_value()) {
       status = Handle(*request, &events);
     } else if (close) {
-      if (session_ != nullptr) status = session_->Close(finish_stream, &events);
+      if (session_ != nullptr) status = session_->Close(close_open_place, &events);
       session_.reset();  // detaches from the map
     }
 
-    Actions actions;
+    ReactorActions after;
     {
-      std::lock_guard<std::mutex> lock(mutex_);
+      absl::MutexLock lock(&mutex_);
       if (!cancelled_) {
         for (auto& event : events) outbox_.push_back(std::move(event));
       }
@@ -273,19 +278,17 @@ void NavigateReactor::Work() {
         // Drop the live session: the stored state is intact and is what a
         // resume continues from.
         session_.reset();
-        if (!end_status_.has_value()) end_status_ = ToGrpcStatus(status);
-        reads_done_ = true;
         env_->metrics->stream_queue_depth().Decrement(static_cast<double>(inbox_.size()));
         inbox_.clear();
       }
       if (close || !status.ok()) {
-        session_closed_ = true;
-        if (!end_status_.has_value()) end_status_ = grpc::Status::OK;
+        if (phase_ < Phase::kEnding) end_status_ = ToGrpcStatus(status);
+        phase_ = Phase::kClosed;
       }
-      WriteLocked(&actions);
+      WriteLocked(&after);
     }
     // Never a Finish here: worker_scheduled_ is still set.
-    Run(std::move(actions));
+    Run(std::move(after));
   }
 }
 

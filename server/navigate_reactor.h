@@ -15,16 +15,22 @@
 // OK. Cancel or disconnect -> state stored for a resume, CANCELLED. A
 // session-level error (unknown map, bad first message, storage failure) ends
 // the stream with its status; per-frame problems are FrameError events.
+//
+// Thread-safety: gRPC's reactions and the worker task synchronise on
+// mutex_ and decide as server/reactor_actions.h says; the session itself is
+// touched only by the worker task.
 #ifndef TOPOS_SERVER_NAVIGATE_REACTOR_H_
 #define TOPOS_SERVER_NAVIGATE_REACTOR_H_
 
 #include <deque>
 #include <memory>
-#include <mutex>
-#include <optional>
 #include <string>
+#include <vector>
 
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "grpcpp/grpcpp.h"
+#include "server/reactor_actions.h"
 #include "server/robot_session.h"
 #include "server/rpc_timer.h"
 #include "server/service_env.h"
@@ -44,53 +50,76 @@ class NavigateReactor final
   void OnDone() override;
 
  private:
-  // gRPC operations decided under mutex_ and started after releasing it.
-  struct Actions {
-    bool start_read = false;
-    bool start_write = false;
-    bool schedule_work = false;
-    std::optional<grpc::Status> finish;
+  // Where the stream is. It only moves forward (AdvanceLocked), in this
+  // order; a new way for a stream to end (a deadline, an idle budget) is one
+  // more caller of EndLocked, a new step one more value here.
+  enum class Phase {
+    kAwaitingOpen,  // reading; the first message must carry `open`
+    kStreaming,     // reading requests into the inbox
+    kInputDone,     // no more reads (the client half-closed, or a read
+                    // failed): the queued requests are handled, then the
+                    // session closes (with its open place, unless cancelled)
+    kEnding,        // end_status_ is set (cancel, bad first message, client
+                    // gone, refused): queued requests are dropped and the
+                    // session closes keeping its open place for a resume
+    kClosed,        // the session is closed and stored, or was dropped by
+                    // an error (its stored state is what a resume continues
+                    // from): the events left are written, then Finish
+    kFinished,      // Finish called; OnDone follows
   };
 
-  void Run(Actions actions);
-  void ScheduleLocked(Actions* actions);
-  void WriteLocked(Actions* actions);
-  void FinishLocked(Actions* actions);
-  void EndLocked(grpc::Status status, Actions* actions);
+  // Starts what `actions` holds; Finish last (it may delete this).
+  void Run(ReactorActions actions) ABSL_LOCKS_EXCLUDED(mutex_);
+  void AdvanceLocked(Phase to) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Submits the worker task unless it is queued or running, or the session
+  // is closed.
+  void ScheduleLocked(ReactorActions* actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Starts the next write when none is in flight.
+  void WriteLocked(ReactorActions* actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Finishes once the session is closed and stored (no task touches this
+  // any more) and every event is written (or the client is gone).
+  void FinishLocked(ReactorActions* actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Ends the stream with `status` (the first end status wins): no more
+  // reads; the worker closes the session; then FinishLocked.
+  void EndLocked(grpc::Status status, ReactorActions* actions)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
 
   // The worker task: drains the queue, one request at a time.
-  void Work();
+  void Work() ABSL_LOCKS_EXCLUDED(mutex_);
   // The first message: validates it, claims the robot's stream slot, opens
   // (or resumes) the session.
   absl::Status OpenSession(const topos::v1::OpenSession& open,
-                           std::vector<topos::v1::NavigateEvent>* events);
+                           std::vector<topos::v1::NavigateEvent>* events)
+      ABSL_LOCKS_EXCLUDED(mutex_);
   // Handles one request on the worker; a non-OK status ends the stream.
   absl::Status Handle(const topos::v1::NavigateRequest& request,
-                      std::vector<topos::v1::NavigateEvent>* events);
+                      std::vector<topos::v1::NavigateEvent>* events) ABSL_LOCKS_EXCLUDED(mutex_);
 
   ServiceEnv* const env_;
   grpc::CallbackServerContext* const context_;
   RpcTimer rpc_timer_{"Navigate"};
+  // Set by the constructor before any reaction can run; read-only after.
   bool holds_stream_slot_ = false;
 
-  std::mutex mutex_;
-  topos::v1::NavigateRequest read_buffer_;        // owned by the read in flight
-  topos::v1::NavigateEvent write_buffer_;         // owned by the write in flight
-  bool read_in_flight_ = false;                   // guarded by mutex_
-  bool reads_paused_ = false;                     // guarded by mutex_
-  bool reads_done_ = false;                       // guarded by mutex_
-  bool first_message_seen_ = false;               // guarded by mutex_
-  bool cancelled_ = false;                        // guarded by mutex_
-  bool worker_scheduled_ = false;                 // guarded by mutex_
-  bool session_closed_ = false;                   // guarded by mutex_
-  bool write_in_flight_ = false;                  // guarded by mutex_
-  bool finish_called_ = false;                    // guarded by mutex_
-  std::deque<topos::v1::NavigateRequest> inbox_;  // guarded by mutex_
-  std::deque<topos::v1::NavigateEvent> outbox_;   // guarded by mutex_
-  std::optional<grpc::Status> end_status_;        // guarded by mutex_
+  topos::v1::NavigateRequest read_buffer_;  // owned by the read in flight
+  topos::v1::NavigateEvent write_buffer_;   // owned by the write in flight
+
+  absl::Mutex mutex_;
+  Phase phase_ ABSL_GUARDED_BY(mutex_) = Phase::kAwaitingOpen;
+  // The status Finish reports; set on entering kEnding or kClosed.
+  grpc::Status end_status_ ABSL_GUARDED_BY(mutex_);
+  // The client is gone (cancelled, or a write failed): its events are
+  // dropped and Finish does not wait for them.
+  bool cancelled_ ABSL_GUARDED_BY(mutex_) = false;
+  // The inbox was full after the last read: Work starts the next one.
+  bool reads_paused_ ABSL_GUARDED_BY(mutex_) = false;
+  bool worker_scheduled_ ABSL_GUARDED_BY(mutex_) = false;
+  bool write_in_flight_ ABSL_GUARDED_BY(mutex_) = false;
+  std::deque<topos::v1::NavigateRequest> inbox_ ABSL_GUARDED_BY(mutex_);
+  std::deque<topos::v1::NavigateEvent> outbox_ ABSL_GUARDED_BY(mutex_);
   // The robot whose stream slot this stream holds; "" = none. Set by the
   // worker after the header is validated.
-  std::string robot_slot_;  // guarded by mutex_
+  std::string robot_slot_ ABSL_GUARDED_BY(mutex_);
 
   // Worker-only state (one task at a time).
   std::unique_ptr<RobotSession> session_;
