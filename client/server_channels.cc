@@ -54,7 +54,7 @@ absl::StatusOr<ServerChannels::Endpoint*> ServerChannels::Connect(
     std::chrono::system_clock::time_point give_up) {
   size_t first;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    absl::MutexLock lock(&mutex_);
     first = preferred_;
   }
   for (size_t i = 0; i < endpoints_.size(); ++i) {
@@ -63,7 +63,7 @@ absl::StatusOr<ServerChannels::Endpoint*> ServerChannels::Connect(
     if (i > 0 && now >= give_up) break;
     const auto until = std::min(give_up, now + options_.connect_timeout);
     if (endpoint->channel->WaitForConnected(until)) {
-      std::lock_guard<std::mutex> lock(mutex_);
+      absl::MutexLock lock(&mutex_);
       preferred_ = (first + i) % endpoints_.size();
       return endpoint;
     }
@@ -72,7 +72,7 @@ absl::StatusOr<ServerChannels::Endpoint*> ServerChannels::Connect(
 }
 
 void ServerChannels::MarkFailed(const Endpoint* failed) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  absl::MutexLock lock(&mutex_);
   for (size_t i = 0; i < endpoints_.size(); ++i) {
     if (endpoints_[i].get() == failed && preferred_ == i) {
       preferred_ = (i + 1) % endpoints_.size();

@@ -15,12 +15,12 @@
 
 #include <chrono>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "client/client_options.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
@@ -68,7 +68,7 @@ class ServerChannels {
 
   const std::vector<std::unique_ptr<Endpoint>> endpoints_;
   const ClientOptions options_;
-  mutable std::mutex mutex_;
+  mutable absl::Mutex mutex_;
   size_t preferred_ ABSL_GUARDED_BY(mutex_) = 0;
 };
 
