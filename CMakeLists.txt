@@ -47,6 +47,7 @@ find_package(prometheus-cpp CONFIG REQUIRED)
 find_package(GTest CONFIG REQUIRED)
 find_package(benchmark CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)  # the bench tools' flags (header-only)
+find_package(OpenSSL REQUIRED)  # libcrypto: token hashes (server/credentials.h)
 
 find_path(LIBSVM_INCLUDE_DIR svm.h PATH_SUFFIXES libsvm REQUIRED)
 find_library(LIBSVM_LIBRARY NAMES svm REQUIRED)
@@ -84,7 +85,8 @@ topos_library(topos_core core
 topos_library(topos_storage storage
   PUBLIC_DEPS topos_base topos_proto RocksDB::rocksdb-shared)
 if(TARGET topos_grpc)
-  set(_server_deps topos_grpc gRPC::grpc++ gRPC::grpc++_reflection prometheus-cpp::pull prometheus-cpp::core)
+  set(_server_deps topos_grpc gRPC::grpc++ gRPC::grpc++_reflection prometheus-cpp::pull prometheus-cpp::core
+    OpenSSL::Crypto)
   if(TARGET topos_storage)
     list(APPEND _server_deps topos_storage)
   endif()

@@ -19,6 +19,7 @@ PACKAGES=(
   ros-core-dev libroscpp-dev libsensor-msgs-dev libstd-msgs-dev libcv-bridge-dev python3-roslaunch
   chromium
   clang
+  libssl-dev openssl
 )
 if [ "${1:-}" = "--image" ]; then
   PACKAGES+=(podman runc)

@@ -2,7 +2,9 @@
 //
 // Flags and the --config file: see server/server_options.h. SIGTERM/SIGINT
 // drain the server (health NOT_SERVING, in-flight streams get
-// --drain-grace-ms) and close the database cleanly.
+// --drain-grace-ms) and close the database cleanly. SIGHUP reloads the TLS
+// files and the credentials file (open streams stay, unless their caller
+// lost access).
 #include <pthread.h>
 #include <signal.h>
 
@@ -23,6 +25,7 @@ int main(int argc, char** argv) {
   sigemptyset(&stop_signals);
   sigaddset(&stop_signals, SIGTERM);
   sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
   std::vector<std::string> args(argv + 1, argv + argc);
@@ -64,7 +67,15 @@ int main(int argc, char** argv) {
   std::cout << std::endl;
 
   int signal_number = 0;
-  sigwait(&stop_signals, &signal_number);
+  while (sigwait(&stop_signals, &signal_number) == 0 && signal_number == SIGHUP) {
+    const absl::Status reloaded = (*server)->Reload();
+    if (reloaded.ok()) {
+      std::cout << "topos-server: SIGHUP, TLS and credentials reloaded" << std::endl;
+    } else {
+      std::cerr << "topos-server: SIGHUP, reload refused, the previous files stay in force: "
+                << reloaded.message() << std::endl;
+    }
+  }
   std::cout << "topos-server: signal " << signal_number << ", draining" << std::endl;
   (*server)->Shutdown();
   std::cout << "topos-server: stopped cleanly" << std::endl;

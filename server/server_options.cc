@@ -42,6 +42,16 @@ absl::Status SetField(const std::string& name, const std::string& value,
         reflection->SetInt32(config, field, parsed);
         return absl::OkStatus();
       }
+      case FieldDescriptor::CPPTYPE_BOOL:
+        if (value == "true" || value == "1" || value == "yes") {
+          reflection->SetBool(config, field, true);
+          return absl::OkStatus();
+        }
+        if (value == "false" || value == "0" || value == "no") {
+          reflection->SetBool(config, field, false);
+          return absl::OkStatus();
+        }
+        break;
       case FieldDescriptor::CPPTYPE_INT64: {
         size_t used = 0;
         const long long parsed = std::stoll(value, &used);
@@ -109,7 +119,11 @@ std::string ServerUsage() {
          "  [--metrics-listen HOST:PORT] [--worker-threads N] [--max-message-bytes N]\n"
          "  [--max-image-pixels N] [--max-streams N] [--max-streams-per-robot N]\n"
          "  [--stream-queue-depth N] [--keepalive-time-ms N] [--keepalive-timeout-ms N]\n"
-         "  [--drain-grace-ms N]\n"
+         "  [--drain-grace-ms N] [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
+         "  [--credentials-file FILE] [--allow-insecure]\n"
+         "Plaintext and open access (no credentials file) are refused on non-loopback\n"
+         "addresses unless --allow-insecure. SIGHUP reloads the TLS files and the\n"
+         "credentials file.\n"
          "Flags override the config file (text-format topos.v1.ServerConfig or key=value).\n";
 }
 
@@ -123,9 +137,14 @@ absl::StatusOr<ParsedFlags> ParseServerFlags(const std::vector<std::string>& arg
     }
     arg = arg.substr(2);
     std::string value;
+    const FieldDescriptor* field = parsed.config.GetDescriptor()->FindFieldByName(
+        absl::StrReplaceAll(arg.substr(0, arg.find('=')), {{"-", "_"}}));
+    const bool is_bool = field != nullptr && field->cpp_type() == FieldDescriptor::CPPTYPE_BOOL;
     if (const size_t eq = arg.find('='); eq != std::string::npos) {
       value = arg.substr(eq + 1);
       arg = arg.substr(0, eq);
+    } else if (is_bool) {
+      value = "true";
     } else if (i + 1 < args.size()) {
       value = args[++i];
     } else {
@@ -178,6 +197,15 @@ absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& con
   if (config.keepalive_timeout_ms() > 0)
     options.keepalive_timeout_ms = config.keepalive_timeout_ms();
   if (config.drain_grace_ms() > 0) options.drain_grace_ms = config.drain_grace_ms();
+  if (config.tls_cert().empty() != config.tls_key().empty()) {
+    return absl::InvalidArgumentError("tls_cert and tls_key go together");
+  }
+  if (!config.tls_client_ca().empty() && config.tls_cert().empty()) {
+    return absl::InvalidArgumentError("tls_client_ca needs tls_cert and tls_key");
+  }
+  options.tls = TlsFiles{config.tls_cert(), config.tls_key(), config.tls_client_ca()};
+  options.credentials_file = config.credentials_file();
+  options.allow_insecure = config.allow_insecure();
   return options;
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "server/server_tls.h"
 #include "server/service_env.h"
 #include "topos/v1/server_config.pb.h"
 
@@ -28,6 +29,12 @@ struct ServerOptions {
   int keepalive_timeout_ms = 10000;
   int drain_grace_ms = 5000;
   ServiceLimits limits;
+  // TLS when tls.cert_file is set; mutual TLS when tls.client_ca_file is too.
+  TlsFiles tls;
+  // Empty = open access (server/access_control.h).
+  std::string credentials_file;
+  // See server/exposure.h.
+  bool allow_insecure = false;
 };
 
 // Parses a config file's contents: text-format ServerConfig, or key=value
@@ -39,6 +46,7 @@ absl::StatusOr<topos::v1::ServerConfig> LoadServerConfig(const std::string& path
 
 // Parses flags (argv[1..]) into a ServerConfig; `--config FILE` is returned
 // separately. `--help` gives a NOT_FOUND status whose message is the usage.
+// A bool flag (--allow-insecure) needs no value.
 struct ParsedFlags {
   topos::v1::ServerConfig config;
   std::string config_file;

@@ -14,6 +14,7 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
+#include "server/access_control.h"
 #include "server/image_decoder.h"
 #include "server/map_registry.h"
 #include "server/metrics.h"
@@ -68,10 +69,11 @@ class StreamSlots {
 
 struct ServiceEnv {
   ServiceEnv(MapRegistry* registry_in, WorkerPool* pool_in, ServerMetrics* metrics_in,
-             const ServiceLimits& limits_in)
+             AccessControl* access_in, const ServiceLimits& limits_in)
       : registry(registry_in),
         pool(pool_in),
         metrics(metrics_in),
+        access(access_in),
         limits(limits_in),
         decoder(limits_in.max_image_pixels),
         slots(limits_in) {}
@@ -79,6 +81,8 @@ struct ServiceEnv {
   MapRegistry* const registry;
   WorkerPool* const pool;
   ServerMetrics* const metrics;
+  // Who may do what; every handler asks it first.
+  AccessControl* const access;
   const ServiceLimits limits;
   const ImageDecoder decoder;
   StreamSlots slots;

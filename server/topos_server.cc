@@ -1,6 +1,7 @@
 #include "server/topos_server.h"
 
 #include <chrono>
+#include <iostream>
 #include <string>
 #include <utility>
 
@@ -13,7 +14,10 @@
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "prometheus/exposer.h"
+#include "server/access_control.h"
+#include "server/exposure.h"
 #include "server/map_registry.h"
+#include "server/server_tls.h"
 #include "server/service_env.h"
 #include "server/topos_service.h"
 #include "server/worker_pool.h"
@@ -23,6 +27,8 @@ namespace topos::server {
 
 struct ToposServer::Impl {
   ServerOptions options;
+  std::unique_ptr<ServerTls> tls;  // null for plaintext
+  std::unique_ptr<AccessControl> access;
   std::unique_ptr<storage::MapStore> store;
   std::unique_ptr<ServerMetrics> metrics;
   std::unique_ptr<WorkerPool> pool;
@@ -46,6 +52,16 @@ ToposServer::~ToposServer() { Shutdown(); }
 absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->options = options;
+  const bool tls = !options.tls.cert_file.empty();
+  TOPOS_ASSIGN_OR_RETURN(
+      std::vector<std::string> exposure_notes,
+      CheckExposure(options.listen, SecuritySettings{.tls = tls,
+                                                     .mutual_tls = !options.tls.client_ca_file.empty(),
+                                                     .credentials_file = !options.credentials_file.empty(),
+                                                     .allow_insecure = options.allow_insecure}));
+  if (tls) TOPOS_ASSIGN_OR_RETURN(impl->tls, ServerTls::Create(options.tls));
+  TOPOS_ASSIGN_OR_RETURN(impl->access, AccessControl::Create(options.credentials_file));
+  for (const std::string& note : exposure_notes) std::cerr << "topos-server: " << note << "\n";
   TOPOS_ASSIGN_OR_RETURN(impl->store,
                          storage::MapStore::Open(options.data_dir, storage::MapStoreOptions()));
   impl->metrics = std::make_unique<ServerMetrics>(std::string(topos::Version()));
@@ -54,13 +70,15 @@ absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOpti
   ServiceLimits limits = options.limits;
   limits.max_message_bytes = options.max_message_bytes;
   impl->env = std::make_unique<ServiceEnv>(impl->registry.get(), impl->pool.get(),
-                                           impl->metrics.get(), limits);
+                                           impl->metrics.get(), impl->access.get(), limits);
   impl->service = std::make_unique<ToposService>(impl->env.get());
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &impl->port);
+  builder.AddListeningPort(options.listen,
+                           tls ? impl->tls->credentials() : grpc::InsecureServerCredentials(),
+                           &impl->port);
   builder.RegisterService(impl->service.get());
   builder.SetMaxReceiveMessageSize(options.max_message_bytes);
   builder.SetMaxSendMessageSize(options.max_message_bytes);
@@ -89,6 +107,13 @@ absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOpti
   // The DB is open and the service registered: only now report SERVING.
   impl->server->GetHealthCheckService()->SetServingStatus(true);
   return std::unique_ptr<ToposServer>(new ToposServer(std::move(impl)));
+}
+
+absl::Status ToposServer::Reload() {
+  absl::Status status;
+  if (impl_->tls != nullptr) status.Update(impl_->tls->Reload());
+  status.Update(impl_->access->Reload());
+  return status;
 }
 
 int ToposServer::port() const { return impl_->port; }

@@ -23,7 +23,10 @@ namespace topos::server {
 
 class ToposServer {
  public:
-  // FAILED_PRECONDITION / DATA_LOSS / UNAVAILABLE from the store;
+  // FAILED_PRECONDITION when the listen address and the security settings
+  // do not belong together (server/exposure.h; what is allowed only by
+  // --allow-insecure is logged); errors of the TLS files and the credentials
+  // file; FAILED_PRECONDITION / DATA_LOSS / UNAVAILABLE from the store;
   // UNAVAILABLE when an address cannot be bound.
   static absl::StatusOr<std::unique_ptr<ToposServer>> Start(const ServerOptions& options);
 
@@ -36,6 +39,11 @@ class ToposServer {
   // The bound metrics port; 0 without a metrics endpoint.
   int metrics_port() const;
   ServerMetrics& metrics();
+
+  // SIGHUP: re-reads the TLS files and the credentials file. What fails to
+  // load is reported and the old version stays in force; open streams keep
+  // their connections, but a stream whose caller lost access ends.
+  absl::Status Reload();
 
   void Shutdown();
 

@@ -43,5 +43,25 @@ TEST(ServerOptionsTest, FlagsUseFieldNamesWithDashes) {
   EXPECT_EQ(ParseServerFlags({"--help"}).status().code(), absl::StatusCode::kNotFound);
 }
 
+TEST(ServerOptionsTest, SecurityFlags) {
+  auto flags = ParseServerFlags({"--tls-cert", "s.pem", "--allow-insecure", "--tls-key=s.key",
+                                 "--tls-client-ca", "ca.pem", "--credentials-file", "c.txt"});
+  ASSERT_TRUE(flags.ok()) << flags.status();
+  EXPECT_TRUE(flags->config.allow_insecure());
+  auto options = ToServerOptions(flags->config);
+  ASSERT_TRUE(options.ok()) << options.status();
+  EXPECT_EQ(options->tls.cert_file, "s.pem");
+  EXPECT_EQ(options->tls.key_file, "s.key");
+  EXPECT_EQ(options->tls.client_ca_file, "ca.pem");
+  EXPECT_EQ(options->credentials_file, "c.txt");
+  EXPECT_TRUE(options->allow_insecure);
+  EXPECT_FALSE(ParseServerFlags({"--allow-insecure=false"})->config.allow_insecure());
+  EXPECT_TRUE(ParseServerConfig("allow_insecure = yes\n")->allow_insecure());
+  EXPECT_FALSE(ParseServerConfig("allow_insecure = maybe\n").ok());
+  EXPECT_FALSE(ToServerOptions(*ParseServerConfig("tls_cert = a.pem\n")).ok());
+  EXPECT_FALSE(ToServerOptions(*ParseServerConfig("tls_client_ca = ca.pem\n")).ok());
+  EXPECT_FALSE(ToServerOptions(topos::v1::ServerConfig()).value().allow_insecure);
+}
+
 }  // namespace
 }  // namespace topos::server
