@@ -6,6 +6,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/match.h"
+#include "base/status_macros.h"
 #include "grpc/grpc_security_constants.h"
 
 namespace topos::server {
@@ -99,11 +100,16 @@ absl::Status AccessControl::Authorize(const Caller& caller, std::string_view map
                    absl::string_view(map_id.data(), map_id.size())));
 }
 
-absl::Status AccessControl::Check(const grpc::ServerContextBase& context,
-                                  std::string_view map_id, Role role) const {
-  absl::StatusOr<Caller> caller = Authenticate(CredentialsOf(context));
+absl::Status AccessControl::Decide(const CallerCredentials& credentials,
+                                   std::string_view map_id, Role role) const {
+  absl::StatusOr<Caller> caller = Authenticate(credentials);
   if (!caller.ok()) return caller.status();
   return Authorize(*caller, map_id, role);
+}
+
+absl::Status AccessControl::Check(const grpc::ServerContextBase& context,
+                                  std::string_view map_id, Role role) const {
+  return Decide(CredentialsOf(context), map_id, role);
 }
 
 absl::Status AccessControl::Reload() {
@@ -117,11 +123,7 @@ absl::Status AccessControl::Reload() {
   absl::MutexLock lock(&standings_mutex_);
   for (auto& [id, standing] : standings_) {
     if (standing.fired) continue;
-    absl::Status still = [&]() -> absl::Status {
-      absl::StatusOr<Caller> caller = Authenticate(standing.credentials);
-      if (!caller.ok()) return caller.status();
-      return Authorize(*caller, standing.map_id, standing.role);
-    }();
+    const absl::Status still = Decide(standing.credentials, standing.map_id, standing.role);
     if (still.ok()) continue;
     standing.fired = true;
     standing.revoked(absl::Status(
@@ -130,10 +132,11 @@ absl::Status AccessControl::Reload() {
   return absl::OkStatus();
 }
 
-std::unique_ptr<AccessControl::Registration> AccessControl::Register(
+absl::StatusOr<std::unique_ptr<AccessControl::Registration>> AccessControl::Register(
     CallerCredentials credentials, std::string map_id, Role role,
     std::function<void(absl::Status)> revoked) {
   absl::MutexLock lock(&standings_mutex_);
+  TOPOS_RETURN_IF_ERROR(Decide(credentials, map_id, role));
   const uint64_t id = next_id_++;
   standings_.emplace(id, Standing{std::move(credentials), std::move(map_id), role,
                                   std::move(revoked)});

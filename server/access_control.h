@@ -85,7 +85,11 @@ class AccessControl {
   // OK when `caller` holds `role` on `map_id`, else PERMISSION_DENIED.
   static absl::Status Authorize(const Caller& caller, std::string_view map_id, Role role);
 
-  // Authenticate(CredentialsOf(context)) then Authorize.
+  // Authenticate(credentials) then Authorize, with the file now in force.
+  absl::Status Decide(const CallerCredentials& credentials, std::string_view map_id,
+                      Role role) const;
+
+  // Decide(CredentialsOf(context), ...).
   absl::Status Check(const grpc::ServerContextBase& context, std::string_view map_id,
                      Role role) const;
 
@@ -93,12 +97,15 @@ class AccessControl {
   // registered stream is re-checked; on error the old file stays in force.
   absl::Status Reload();
 
-  // A stream's standing permission. While the registration lives, each
-  // successful Reload re-checks `credentials` for `role` on `map_id`, and
-  // calls `revoked` (once, with UNAUTHENTICATED or PERMISSION_DENIED) when
-  // it fails. `revoked` runs on the reloading thread, under a lock that the
-  // registration's destructor also takes: it must not destroy the
-  // registration itself (end the stream, and drop the registration later).
+  // A stream's standing permission. Register checks `credentials` for
+  // `role` on `map_id` (as Check does) and, when allowed, registers them in
+  // the same critical section as Reload's re-check, so no reload can slip
+  // between the check and the registration. While the registration lives,
+  // each successful Reload re-checks them and calls `revoked` (once, with
+  // UNAUTHENTICATED or PERMISSION_DENIED) when they fail. `revoked` runs on
+  // the reloading thread, under a lock that the registration's destructor
+  // also takes: it must not destroy the registration itself (end the
+  // stream, and drop the registration later, e.g. in OnDone).
   class Registration {
    public:
     ~Registration();
@@ -111,8 +118,9 @@ class AccessControl {
     AccessControl* const owner_;
     const uint64_t id_;
   };
-  std::unique_ptr<Registration> Register(CallerCredentials credentials, std::string map_id,
-                                         Role role, std::function<void(absl::Status)> revoked);
+  absl::StatusOr<std::unique_ptr<Registration>> Register(
+      CallerCredentials credentials, std::string map_id, Role role,
+      std::function<void(absl::Status)> revoked);
 
   // Streams registered now (for tests).
   int registrations() const;
@@ -131,11 +139,11 @@ class AccessControl {
   void Unregister(uint64_t id);
 
   const std::string credentials_file_;
-  mutable absl::Mutex mutex_;
-  std::shared_ptr<const Credentials> credentials_ ABSL_GUARDED_BY(mutex_);
   // Held while revocation callbacks run and while a registration is
   // dropped, so no callback runs after its registration is gone.
-  mutable absl::Mutex standings_mutex_ ABSL_ACQUIRED_AFTER(mutex_);
+  mutable absl::Mutex standings_mutex_;
+  mutable absl::Mutex mutex_ ABSL_ACQUIRED_AFTER(standings_mutex_);
+  std::shared_ptr<const Credentials> credentials_ ABSL_GUARDED_BY(mutex_);
   absl::flat_hash_map<uint64_t, Standing> standings_ ABSL_GUARDED_BY(standings_mutex_);
   uint64_t next_id_ ABSL_GUARDED_BY(standings_mutex_) = 1;
 };

@@ -23,9 +23,16 @@ grpc::Status TooManyStreams(const ServiceEnv& env) {
       absl::StrCat("the server has its maximum of ", env.limits.max_streams, " streams open"));
 }
 
-// Admission shared by the three reactors: empty status = admitted.
-std::optional<grpc::Status> Admit(ServiceEnv* env, bool* holds_slot) {
+// Admission shared by the three reactors: empty status = admitted. The
+// caller must authenticate before it takes a stream slot; what it may do on
+// which map is decided once the map is known.
+std::optional<grpc::Status> Admit(ServiceEnv* env, const grpc::CallbackServerContext& context,
+                                  CallerCredentials* credentials, bool* holds_slot) {
   if (env->draining.load()) return Unavailable();
+  *credentials = CredentialsOf(context);
+  if (absl::StatusOr<Caller> caller = env->access->Authenticate(*credentials); !caller.ok()) {
+    return ToGrpcStatus(caller.status());
+  }
   if (!env->slots.AcquireStream()) return TooManyStreams(*env);
   *holds_slot = true;
   env->metrics->active_streams().Increment();
@@ -42,10 +49,11 @@ void Release(ServiceEnv* env, bool holds_slot) {
 
 // ---- WatchMap ---------------------------------------------------------------
 
-WatchMapReactor::WatchMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
+WatchMapReactor::WatchMapReactor(ServiceEnv* env, grpc::CallbackServerContext* context,
                                  const topos::v1::WatchMapRequest* request)
     : env_(env) {
-  if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
+  if (std::optional<grpc::Status> refused =
+          Admit(env_, *context, &credentials_, &holds_stream_slot_)) {
     EndWith(*refused);
     return;
   }
@@ -66,9 +74,20 @@ void WatchMapReactor::Run(ReactorActions actions) {
 
 void WatchMapReactor::Register(std::string map_name, bool include_frame_results) {
   absl::StatusOr<std::string> map_id = ParseMapName(map_name, "map");
+  // Allowed before the map is looked up (nothing said of whether it
+  // exists), and registered so a credentials reload that withdraws read
+  // ends the watch. OnDone drops the registration.
+  absl::Status allowed = map_id.status();
+  if (allowed.ok()) {
+    absl::StatusOr<std::unique_ptr<AccessControl::Registration>> standing =
+        env_->access->Register(credentials_, *map_id, Role::ROLE_READ,
+                               [this](absl::Status why) { EndWith(ToGrpcStatus(why)); });
+    allowed = standing.status();
+    if (standing.ok()) standing_ = *std::move(standing);
+  }
   absl::StatusOr<std::shared_ptr<MapRuntime>> runtime =
-      map_id.ok() ? env_->registry->Get(*map_id)
-                  : absl::StatusOr<std::shared_ptr<MapRuntime>>(map_id.status());
+      allowed.ok() ? env_->registry->Get(*map_id)
+                   : absl::StatusOr<std::shared_ptr<MapRuntime>>(allowed);
   absl::StatusOr<int> watcher_id = absl::UnknownError("not registered");
   if (!runtime.ok()) {
     watcher_id = runtime.status();
@@ -228,10 +247,11 @@ void WatchMapReactor::OnDone() {
 
 // ---- ExportMap --------------------------------------------------------------
 
-ExportMapReactor::ExportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*,
+ExportMapReactor::ExportMapReactor(ServiceEnv* env, grpc::CallbackServerContext* context,
                                    const topos::v1::ExportMapRequest* request)
     : env_(env) {
-  if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
+  if (std::optional<grpc::Status> refused =
+          Admit(env_, *context, &credentials_, &holds_stream_slot_)) {
     ReactorActions actions;
     {
       absl::MutexLock lock(&mutex_);
@@ -255,6 +275,7 @@ void ExportMapReactor::Prepare(std::string map_name) {
   std::vector<topos::v1::MapArchiveChunk> chunks;
   absl::Status status = [&]() -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(map_name, "name"));
+    TOPOS_RETURN_IF_ERROR(env_->access->Decide(credentials_, map_id, Role::ROLE_READ));
     TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(map_id));
     TOPOS_ASSIGN_OR_RETURN(topos::v1::MapArchive archive, runtime->Export());
     const std::string bytes = archive.SerializeAsString();
@@ -336,7 +357,8 @@ void ExportMapReactor::OnDone() {
 ImportMapReactor::ImportMapReactor(ServiceEnv* env, grpc::CallbackServerContext* context,
                                    topos::v1::Map* response)
     : env_(env), context_(context), response_(response) {
-  if (std::optional<grpc::Status> refused = Admit(env_, &holds_stream_slot_)) {
+  if (std::optional<grpc::Status> refused =
+          Admit(env_, *context, &credentials_, &holds_stream_slot_)) {
     End(*std::move(refused));
     return;
   }
@@ -370,6 +392,8 @@ absl::Status ImportMapReactor::Accept(const topos::v1::ImportMapRequest& request
       if (!IsValidMapId(request.target().map_id())) {
         return InvalidField("target.map_id", "must match [a-z][a-z0-9-]{0,62}");
       }
+      TOPOS_RETURN_IF_ERROR(
+          env_->access->Decide(credentials_, request.target().map_id(), Role::ROLE_ADMIN));
       map_id_ = request.target().map_id();
       expect_ = Expect::kHeader;
       return absl::OkStatus();

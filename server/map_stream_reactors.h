@@ -33,7 +33,9 @@ namespace topos::server {
 // knows no later event is missed. A watcher that cannot keep up loses its
 // oldest events beyond kMaxQueuedEvents (counted as back-pressure) rather
 // than slowing the robots down. The watch ends with NOT_FOUND (naming the
-// map) when the map is deleted and with UNAVAILABLE when the server drains.
+// map) when the map is deleted, with UNAVAILABLE when the server drains, and
+// with UNAUTHENTICATED or PERMISSION_DENIED when a credentials reload
+// withdraws the caller's read access.
 class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::NavigateEvent> {
  public:
   static constexpr size_t kMaxQueuedEvents = 256;
@@ -51,7 +53,7 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   void Enqueue(const topos::v1::NavigateEvent& event) ABSL_LOCKS_EXCLUDED(mutex_);
   // The map ended the watch (deleted, draining).
   void EndFromMap(const absl::Status& why) ABSL_LOCKS_EXCLUDED(mutex_);
-  // Ends the watch from this side (refused, cancelled, client gone) with
+  // Ends the watch from this side (refused, cancelled, access withdrawn, client gone) with
   // `status` unless it has ended already: removes the watcher (outside
   // mutex_) and finishes when nothing is in flight.
   void EndWith(const grpc::Status& status) ABSL_LOCKS_EXCLUDED(mutex_);
@@ -65,6 +67,7 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   RpcTimer rpc_timer_{"WatchMap"};
   ServiceEnv* const env_;
   // Set by the constructor before any reaction can run; read-only after.
+  CallerCredentials credentials_;
   bool holds_stream_slot_ = false;
   topos::v1::NavigateEvent write_buffer_;  // owned by the write in flight
   absl::Mutex mutex_;
@@ -77,6 +80,10 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   bool write_in_flight_ ABSL_GUARDED_BY(mutex_) = false;
   grpc::Status end_status_ ABSL_GUARDED_BY(mutex_);
   std::deque<topos::v1::NavigateEvent> queue_ ABSL_GUARDED_BY(mutex_);
+  // Read access on the map, re-checked on credential reloads; set by
+  // Register. Last, so it is destroyed first: its destructor waits for a
+  // revocation callback still running on the reloading thread.
+  std::unique_ptr<AccessControl::Registration> standing_;
 };
 
 // Streams a map's archive: header, data chunks of at most kChunkBytes (and
@@ -105,6 +112,7 @@ class ExportMapReactor final : public grpc::ServerWriteReactor<topos::v1::MapArc
   RpcTimer rpc_timer_{"ExportMap"};
   ServiceEnv* const env_;
   // Set by the constructor before any reaction can run; read-only after.
+  CallerCredentials credentials_;
   bool holds_stream_slot_ = false;
   topos::v1::MapArchiveChunk write_buffer_;  // owned by the write in flight
   absl::Mutex mutex_;
@@ -142,6 +150,7 @@ class ImportMapReactor final : public grpc::ServerReadReactor<topos::v1::ImportM
   grpc::CallbackServerContext* const context_;
   topos::v1::Map* const response_;
   // Set by the constructor before any reaction can run; read-only after.
+  CallerCredentials credentials_;
   bool holds_stream_slot_ = false;
   topos::v1::ImportMapRequest read_buffer_;
   // Only touched from OnReadDone (one read at a time) and then the commit

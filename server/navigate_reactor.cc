@@ -19,9 +19,13 @@ NavigateReactor::NavigateReactor(ServiceEnv* env, grpc::CallbackServerContext* c
   ReactorActions actions;
   {
     absl::MutexLock lock(&mutex_);
+    credentials_ = CredentialsOf(*context);
+    absl::StatusOr<Caller> caller = env_->access->Authenticate(credentials_);
     if (env_->draining.load()) {
       EndLocked(grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"),
                 &actions);
+    } else if (!caller.ok()) {
+      EndLocked(ToGrpcStatus(caller.status()), &actions);
     } else if (!env_->slots.AcquireStream()) {
       EndLocked(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                              absl::StrCat("the server has its maximum of ",
@@ -151,6 +155,17 @@ void NavigateReactor::OnCancel() {
   Run(std::move(actions));
 }
 
+void NavigateReactor::Revoke(const absl::Status& why) {
+  // On the reloading thread; Finish, if it comes to that, only schedules
+  // OnDone, and standing_'s destructor there waits for this to return.
+  ReactorActions actions;
+  {
+    absl::MutexLock lock(&mutex_);
+    EndLocked(ToGrpcStatus(why), &actions);
+  }
+  Run(std::move(actions));
+}
+
 void NavigateReactor::OnDone() {
   {
     absl::MutexLock lock(&mutex_);
@@ -169,6 +184,10 @@ absl::Status NavigateReactor::OpenSession(const topos::v1::OpenSession& open,
   // take one of the robot's slots nor key a slot by an unchecked id.
   TOPOS_RETURN_IF_ERROR(ValidateOpenSession(open));
   TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(open.map(), "open.map"));
+  // Before the map is looked up: nothing is said of whether it exists.
+  TOPOS_ASSIGN_OR_RETURN(standing_,
+                         env_->access->Register(credentials_, map_id, Role::ROLE_NAVIGATE,
+                                                [this](absl::Status why) { Revoke(why); }));
   TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(map_id));
   if (!env_->slots.AcquireRobot(open.robot_id())) {
     return absl::ResourceExhaustedError(absl::StrCat("robot ", open.robot_id(), " already has ",

@@ -19,6 +19,11 @@
 // Thread-safety: gRPC's reactions and the worker task synchronise on
 // mutex_ and decide as server/reactor_actions.h says; the session itself is
 // touched only by the worker task.
+//
+// Access: the caller authenticates when the stream opens (UNAUTHENTICATED
+// before anything is read) and needs navigate on the map of `open`
+// (PERMISSION_DENIED before the map is looked up); a credentials reload
+// that withdraws it ends the stream with that status, state stored.
 #ifndef TOPOS_SERVER_NAVIGATE_REACTOR_H_
 #define TOPOS_SERVER_NAVIGATE_REACTOR_H_
 
@@ -83,6 +88,8 @@ class NavigateReactor final
   // reads; the worker closes the session; then FinishLocked.
   void EndLocked(grpc::Status status, ReactorActions* actions)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // A credentials reload withdrew the caller's navigate access.
+  void Revoke(const absl::Status& why) ABSL_LOCKS_EXCLUDED(mutex_);
 
   // The worker task: drains the queue, one request at a time.
   void Work() ABSL_LOCKS_EXCLUDED(mutex_);
@@ -123,6 +130,11 @@ class NavigateReactor final
 
   // Worker-only state (one task at a time).
   std::unique_ptr<RobotSession> session_;
+  CallerCredentials credentials_;  // set by the constructor
+  // Navigate access on the map, re-checked on credential reloads; set by
+  // OpenSession. Last, so it is destroyed first: its destructor waits for a
+  // revocation callback still running on the reloading thread.
+  std::unique_ptr<AccessControl::Registration> standing_;
 };
 
 }  // namespace topos::server

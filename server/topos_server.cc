@@ -59,7 +59,9 @@ absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOpti
                                                      .mutual_tls = !options.tls.client_ca_file.empty(),
                                                      .credentials_file = !options.credentials_file.empty(),
                                                      .allow_insecure = options.allow_insecure}));
-  if (tls) TOPOS_ASSIGN_OR_RETURN(impl->tls, ServerTls::Create(options.tls));
+  if (tls) {
+    TOPOS_ASSIGN_OR_RETURN(impl->tls, ServerTls::Create(options.tls));
+  }
   TOPOS_ASSIGN_OR_RETURN(impl->access, AccessControl::Create(options.credentials_file));
   for (const std::string& note : exposure_notes) std::cerr << "topos-server: " << note << "\n";
   TOPOS_ASSIGN_OR_RETURN(impl->store,

@@ -36,15 +36,18 @@ absl::StatusOr<int> ResolvePageSize(int page_size, const std::string& field) {
 
 grpc::ServerUnaryReactor* ToposService::RunUnary(grpc::CallbackServerContext* context,
                                                  const char* method,
-                                                 std::function<absl::Status()> handler) {
+                                                 std::function<absl::Status(const Caller&)> handler) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   const auto start = std::chrono::steady_clock::now();
   if (env_->draining.load()) {
     reactor->Finish(grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"));
     return reactor;
   }
-  env_->pool->Submit([this, reactor, method, start, handler = std::move(handler)] {
-    absl::Status status = handler();
+  env_->pool->Submit([this, context, reactor, method, start, handler = std::move(handler)] {
+    // Who first: a caller without valid credentials learns nothing else,
+    // not even whether its request was well formed.
+    absl::StatusOr<Caller> caller = env_->access->Authenticate(CredentialsOf(*context));
+    absl::Status status = caller.ok() ? handler(*caller) : caller.status();
     env_->metrics->ObserveRpc(
         method, CodeName(static_cast<int>(status.code())),
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -56,7 +59,11 @@ grpc::ServerUnaryReactor* ToposService::RunUnary(grpc::CallbackServerContext* co
 grpc::ServerUnaryReactor* ToposService::CreateMap(grpc::CallbackServerContext* context,
                                                   const topos::v1::CreateMapRequest* request,
                                                   topos::v1::Map* response) {
-  return RunUnary(context, "CreateMap", [this, request, response]() -> absl::Status {
+  return RunUnary(context, "CreateMap", [this, request, response](const Caller& caller) -> absl::Status {
+    if (!IsValidMapId(request->map_id())) {
+      return InvalidField("map_id", "must match [a-z][a-z0-9-]{0,62}");
+    }
+    TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, request->map_id(), Role::ROLE_ADMIN));
     TOPOS_ASSIGN_OR_RETURN(*response, env_->registry->Create(request->map_id(), request->map(),
                                                              request->request_id()));
     return absl::OkStatus();
@@ -66,8 +73,9 @@ grpc::ServerUnaryReactor* ToposService::CreateMap(grpc::CallbackServerContext* c
 grpc::ServerUnaryReactor* ToposService::GetMap(grpc::CallbackServerContext* context,
                                                const topos::v1::GetMapRequest* request,
                                                topos::v1::Map* response) {
-  return RunUnary(context, "GetMap", [this, request, response]() -> absl::Status {
+  return RunUnary(context, "GetMap", [this, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->name(), "name"));
+    TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_READ));
     TOPOS_ASSIGN_OR_RETURN(*response, env_->registry->store().GetMap(map_id));
     return absl::OkStatus();
   });
@@ -76,7 +84,7 @@ grpc::ServerUnaryReactor* ToposService::GetMap(grpc::CallbackServerContext* cont
 grpc::ServerUnaryReactor* ToposService::ListMaps(grpc::CallbackServerContext* context,
                                                  const topos::v1::ListMapsRequest* request,
                                                  topos::v1::ListMapsResponse* response) {
-  return RunUnary(context, "ListMaps", [this, request, response]() -> absl::Status {
+  return RunUnary(context, "ListMaps", [this, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(int page_size, ResolvePageSize(request->page_size(), "page_size"));
     std::string after;
     if (!request->page_token().empty()) {
@@ -86,11 +94,26 @@ grpc::ServerUnaryReactor* ToposService::ListMaps(grpc::CallbackServerContext* co
       }
       after = token.substr(2);
     }
-    TOPOS_ASSIGN_OR_RETURN(auto maps, env_->registry->store().ListMaps(after, page_size + 1));
-    const bool more = static_cast<int>(maps.size()) > page_size;
-    if (more) maps.resize(page_size);
-    for (auto& [id, map] : maps) *response->add_maps() = std::move(map);
-    if (more) response->set_next_page_token(absl::StrCat(kMapTokenPrefix, maps.back().first));
+    // Only the maps the caller may read, in pages of readable maps: the
+    // store is scanned in batches until a page and one more are found, and
+    // the token names the last map returned (never an unreadable one).
+    std::vector<std::pair<std::string, topos::v1::Map>> readable;
+    while (static_cast<int>(readable.size()) <= page_size) {
+      TOPOS_ASSIGN_OR_RETURN(auto batch, env_->registry->store().ListMaps(after, page_size + 1));
+      if (batch.empty()) break;
+      const bool last_batch = static_cast<int>(batch.size()) < page_size + 1;
+      after = batch.back().first;  // before the entries are moved out
+      for (auto& entry : batch) {
+        if (AccessControl::Authorize(caller, entry.first, Role::ROLE_READ).ok()) {
+          readable.push_back(std::move(entry));
+        }
+      }
+      if (last_batch) break;
+    }
+    const bool more = static_cast<int>(readable.size()) > page_size;
+    if (more) readable.resize(page_size);
+    for (auto& [id, map] : readable) *response->add_maps() = std::move(map);
+    if (more) response->set_next_page_token(absl::StrCat(kMapTokenPrefix, readable.back().first));
     return absl::OkStatus();
   });
 }
@@ -98,8 +121,9 @@ grpc::ServerUnaryReactor* ToposService::ListMaps(grpc::CallbackServerContext* co
 grpc::ServerUnaryReactor* ToposService::DeleteMap(grpc::CallbackServerContext* context,
                                                   const topos::v1::DeleteMapRequest* request,
                                                   topos::v1::DeleteMapResponse*) {
-  return RunUnary(context, "DeleteMap", [this, request]() -> absl::Status {
+  return RunUnary(context, "DeleteMap", [this, request](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->name(), "name"));
+    TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_ADMIN));
     return env_->registry->Delete(map_id);
   });
 }
@@ -112,8 +136,9 @@ ToposService::Navigate(grpc::CallbackServerContext* context) {
 grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* context,
                                                   const topos::v1::RecognizeRequest* request,
                                                   topos::v1::RecognizeResponse* response) {
-  return RunUnary(context, "Recognize", [this, request, response]() -> absl::Status {
+  return RunUnary(context, "Recognize", [this, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->map(), "map"));
+    TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_READ));
     if (request->frames_size() == 0 || request->frames_size() > env_->limits.max_recognize_frames) {
       return InvalidField(
           "frames", absl::StrCat("must hold 1 to ", env_->limits.max_recognize_frames, " frames"));
@@ -154,8 +179,9 @@ grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* c
 grpc::ServerUnaryReactor* ToposService::ListPlaces(grpc::CallbackServerContext* context,
                                                    const topos::v1::ListPlacesRequest* request,
                                                    topos::v1::ListPlacesResponse* response) {
-  return RunUnary(context, "ListPlaces", [this, request, response]() -> absl::Status {
+  return RunUnary(context, "ListPlaces", [this, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->parent(), "parent"));
+    TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_READ));
     TOPOS_ASSIGN_OR_RETURN(int page_size, ResolvePageSize(request->page_size(), "page_size"));
     uint64_t after = 0;
     if (!request->page_token().empty()) {
@@ -180,8 +206,9 @@ grpc::ServerUnaryReactor* ToposService::ListPlaces(grpc::CallbackServerContext* 
 grpc::ServerUnaryReactor* ToposService::GetPlace(grpc::CallbackServerContext* context,
                                                  const topos::v1::GetPlaceRequest* request,
                                                  topos::v1::Place* response) {
-  return RunUnary(context, "GetPlace", [this, request, response]() -> absl::Status {
+  return RunUnary(context, "GetPlace", [this, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(PlaceRef ref, ParsePlaceName(request->name(), "name"));
+    TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, ref.map_id, Role::ROLE_READ));
     TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(ref.map_id));
     const topos::v1::PlaceView view = request->view() == topos::v1::PLACE_VIEW_BASIC
                                           ? topos::v1::PLACE_VIEW_BASIC

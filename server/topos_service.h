@@ -55,10 +55,12 @@ class ToposService final : public topos::v1::Topos::CallbackService {
       grpc::CallbackServerContext* context, topos::v1::Map* response) override;
 
  private:
-  // Runs `handler` on the worker pool and finishes the call with its status,
-  // recording topos_rpc_duration_seconds{method,code}.
+  // Runs `handler` on the worker pool with the authenticated caller (or
+  // finishes UNAUTHENTICATED without running it) and finishes the call with
+  // its status, recording topos_rpc_duration_seconds{method,code}. Each
+  // handler authorizes the caller on its map before looking the map up.
   grpc::ServerUnaryReactor* RunUnary(grpc::CallbackServerContext* context, const char* method,
-                                     std::function<absl::Status()> handler);
+                                     std::function<absl::Status(const Caller&)> handler);
 
   ServiceEnv* const env_;
 };

@@ -120,12 +120,25 @@ TEST_F(AccessControlTest, ReloadRevokesStreamsThatLostAccessAndOnlyThose) {
   };
   auto robot_stream = access_->Register(Token(robot_.token), "warehouse-1", Role::ROLE_NAVIGATE,
                                         on("robot"));
+  ASSERT_TRUE(robot_stream.ok()) << robot_stream.status();
   auto reader_stream =
       access_->Register(Token(reader_.token), "warehouse-1", Role::ROLE_READ, on("reader"));
+  ASSERT_TRUE(reader_stream.ok()) << reader_stream.status();
   {
     auto gone = access_->Register(Token(reader_.token), "x", Role::ROLE_READ, on("gone"));
+    ASSERT_TRUE(gone.ok());
     EXPECT_EQ(access_->registrations(), 3);
   }
+  EXPECT_EQ(access_->registrations(), 2);
+  // A stream that may not open is not registered.
+  EXPECT_EQ(access_->Register(Token(reader_.token), "warehouse-1", Role::ROLE_NAVIGATE, on("no"))
+                .status()
+                .code(),
+            absl::StatusCode::kPermissionDenied);
+  EXPECT_EQ(access_->Register(CallerCredentials{}, "warehouse-1", Role::ROLE_READ, on("no"))
+                .status()
+                .code(),
+            absl::StatusCode::kUnauthenticated);
   EXPECT_EQ(access_->registrations(), 2);
 
   // A broken file is refused and changes nothing.
