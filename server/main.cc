@@ -5,6 +5,11 @@
 // --drain-grace-ms) and close the database cleanly. SIGHUP reloads the TLS
 // files and the credentials file (open streams stay, unless their caller
 // lost access).
+//
+// `topos-server --check-data-dir DIR` serves nothing: it checks a stopped
+// server's data directory (server/data_dir_check.h), prints one line per
+// map, and exits 0 when everything agrees, 1 when something does not, 2
+// when the directory cannot be opened.
 #include <pthread.h>
 #include <signal.h>
 
@@ -13,11 +18,31 @@
 #include <vector>
 
 #include "base/allocator_tuning.h"
+#include "server/data_dir_check.h"
 #include "server/server_options.h"
 #include "server/topos_server.h"
 
+namespace {
+
+int CheckDataDirMain(const std::string& path) {
+  absl::StatusOr<topos::server::DataDirReport> report = topos::server::CheckDataDir(path);
+  if (!report.ok()) {
+    std::cerr << "topos-server: cannot check " << path << ": " << report.status() << "\n";
+    return 2;
+  }
+  for (const std::string& line : report->map_lines) std::cout << line << "\n";
+  for (const std::string& problem : report->problems) std::cout << "PROBLEM: " << problem << "\n";
+  std::cout << path << ": " << report->maps << " maps, " << report->places << " places, "
+            << report->events << " events, " << report->sessions << " sessions: "
+            << (report->problems.empty() ? "consistent" : "INCONSISTENT") << std::endl;
+  return report->problems.empty() ? 0 : 1;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using topos::server::ServerOptions;
+  if (argc == 3 && std::string(argv[1]) == "--check-data-dir") return CheckDataDirMain(argv[2]);
   topos::TuneAllocatorForFrames();
   // Block the stop signals before any thread starts, so every thread
   // inherits the mask and main alone receives them in sigwait.

@@ -124,7 +124,9 @@ std::string ServerUsage() {
          "Plaintext and open access (no credentials file) are refused on non-loopback\n"
          "addresses unless --allow-insecure. SIGHUP reloads the TLS files and the\n"
          "credentials file.\n"
-         "Flags override the config file (text-format topos.v1.ServerConfig or key=value).\n";
+         "Flags override the config file (text-format topos.v1.ServerConfig or key=value).\n"
+         "topos-server --check-data-dir DIR: check a stopped server's data directory\n"
+         "  (exit 0 consistent, 1 inconsistent, 2 cannot open).\n";
 }
 
 absl::StatusOr<ParsedFlags> ParseServerFlags(const std::vector<std::string>& args) {

@@ -72,6 +72,15 @@ absl::StatusOr<std::unique_ptr<SpawnedServer>> SpawnedServer::Start(
       absl::StrCat("server ", binary, " announced no port; its output: '", out, "'"));
 }
 
+int SpawnedServer::KillAndWait(int signal) {
+  if (pid_ <= 0) return -1;
+  ::kill(pid_, signal);
+  int wait_status = 0;
+  const pid_t reaped = ::waitpid(pid_, &wait_status, 0);
+  pid_ = 0;
+  return reaped > 0 ? wait_status : -1;
+}
+
 SpawnedServer::~SpawnedServer() {
   if (stdout_fd_ >= 0) ::close(stdout_fd_);
   if (pid_ <= 0) return;

@@ -34,7 +34,12 @@ class SpawnedServer {
   SpawnedServer& operator=(const SpawnedServer&) = delete;
 
   pid_t pid() const { return pid_; }
+  int port() const { return port_; }
   std::string target() const { return "127.0.0.1:" + std::to_string(port_); }
+
+  // Sends `signal` and reaps the child; its wait status (as from waitpid),
+  // or -1 when it was already reaped. The destructor then does nothing.
+  int KillAndWait(int signal);
 
  private:
   SpawnedServer(pid_t pid, int stdout_fd, int port)
