@@ -120,7 +120,7 @@ std::string ServerUsage() {
          "  [--max-image-pixels N] [--max-streams N] [--max-streams-per-robot N]\n"
          "  [--stream-queue-depth N] [--keepalive-time-ms N] [--keepalive-timeout-ms N]\n"
          "  [--drain-grace-ms N] [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
-         "  [--credentials-file FILE] [--allow-insecure]\n"
+         "  [--credentials-file FILE] [--allow-insecure] [--min-free-disk-bytes N]\n"
          "Plaintext and open access (no credentials file) are refused on non-loopback\n"
          "addresses unless --allow-insecure. SIGHUP reloads the TLS files and the\n"
          "credentials file.\n"
@@ -208,6 +208,11 @@ absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& con
   options.tls = TlsFiles{config.tls_cert(), config.tls_key(), config.tls_client_ca()};
   options.credentials_file = config.credentials_file();
   options.allow_insecure = config.allow_insecure();
+  if (config.min_free_disk_bytes() < -1) {
+    return absl::InvalidArgumentError("min_free_disk_bytes must be -1 (no reserve) or more");
+  }
+  if (config.min_free_disk_bytes() == -1) options.min_free_disk_bytes = 0;
+  if (config.min_free_disk_bytes() > 0) options.min_free_disk_bytes = config.min_free_disk_bytes();
   return options;
 }
 

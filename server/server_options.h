@@ -7,6 +7,7 @@
 #ifndef TOPOS_SERVER_SERVER_OPTIONS_H_
 #define TOPOS_SERVER_SERVER_OPTIONS_H_
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,8 @@ struct ServerOptions {
   int keepalive_time_ms = 30000;
   int keepalive_timeout_ms = 10000;
   int drain_grace_ms = 5000;
+  // See ServerConfig.min_free_disk_bytes; 0 = no reserve.
+  int64_t min_free_disk_bytes = 64 << 20;
   ServiceLimits limits;
   // TLS when tls.cert_file is set; mutual TLS when tls.client_ca_file is too.
   TlsFiles tls;

@@ -49,6 +49,16 @@ ToposServer::ToposServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 ToposServer::~ToposServer() { Shutdown(); }
 
+namespace {
+
+storage::MapStoreOptions StoreOptions(const ServerOptions& options) {
+  storage::MapStoreOptions store;
+  store.min_free_disk_bytes = static_cast<uint64_t>(std::max<int64_t>(0, options.min_free_disk_bytes));
+  return store;
+}
+
+}  // namespace
+
 absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->options = options;
@@ -65,7 +75,7 @@ absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOpti
   TOPOS_ASSIGN_OR_RETURN(impl->access, AccessControl::Create(options.credentials_file));
   for (const std::string& note : exposure_notes) std::cerr << "topos-server: " << note << "\n";
   TOPOS_ASSIGN_OR_RETURN(impl->store,
-                         storage::MapStore::Open(options.data_dir, storage::MapStoreOptions()));
+                         storage::MapStore::Open(options.data_dir, StoreOptions(options)));
   impl->metrics = std::make_unique<ServerMetrics>(std::string(topos::Version()));
   impl->pool = std::make_unique<WorkerPool>(std::max(1, options.worker_threads));
   impl->registry = std::make_unique<MapRegistry>(impl->store.get(), impl->metrics.get());

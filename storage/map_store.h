@@ -36,6 +36,10 @@ inline constexpr int kSchemaVersion = 1;
 struct MapStoreOptions {
   // Create the directory and DB when absent.
   bool create_if_missing = true;
+  // Refuse writes (RESOURCE_EXHAUSTED, nothing written) while the
+  // filesystem has fewer bytes free (storage/disk_space_guard.h); DeleteMap
+  // needs half. 0 = no reserve.
+  uint64_t min_free_disk_bytes = 0;
 };
 
 // One put or delete of a record inside a WriteBatch.

@@ -6,6 +6,7 @@
 // has it is opened.
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -19,6 +20,7 @@
 #include "rocksdb/options.h"
 #include "rocksdb/utilities/options_util.h"
 #include "rocksdb/write_batch.h"
+#include "storage/disk_space_guard.h"
 #include "storage/map_store.h"
 #include "storage/record_envelope.h"
 
@@ -100,12 +102,17 @@ class RocksDbMapStore final : public MapStore {
                                                         const std::string& key,
                                                         const std::string& what,
                                                         const rocksdb::Snapshot* snapshot);
-  absl::Status Commit(rocksdb::WriteBatch* batch, bool sync, const std::string& what);
   // ALREADY_EXISTS when `map_id` is taken; otherwise batches the put of
   // `map`.
   absl::Status BatchNewMapLocked(const std::string& map_id, const topos::v1::Map& map,
                                  rocksdb::WriteBatch* batch)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(create_mutex_);
+  // Writes `batch` if the disk guard lets it (`space_fraction` of the
+  // reserve must be free).
+  absl::Status Commit(rocksdb::WriteBatch* batch, bool sync, const std::string& what,
+                      double space_fraction = 1.0);
+
+  std::optional<DiskSpaceGuard> space_guard_;  // set by Open
 
   std::unique_ptr<rocksdb::DB> db_;
   std::vector<rocksdb::ColumnFamilyHandle*> handles_;  // owned; destroyed before db_
@@ -171,6 +178,7 @@ absl::StatusOr<std::unique_ptr<MapStore>> RocksDbMapStore::Open(const std::strin
     raw->DestroyColumnFamilyHandle(retired).PermitUncheckedError();
     TOPOS_RETURN_IF_ERROR(FromRocks(dropped, "dropping a retired column family"));
   }
+  store->space_guard_.emplace(path, options.min_free_disk_bytes);
   store->maps_ = store->handles_[1];
   store->meta_ = store->handles_[2];
   TOPOS_RETURN_IF_ERROR(store->CheckSchema(!exists));
@@ -233,7 +241,10 @@ absl::StatusOr<std::optional<std::string>> RocksDbMapStore::ReadSealed(
 }
 
 absl::Status RocksDbMapStore::Commit(rocksdb::WriteBatch* batch, bool sync,
-                                     const std::string& what) {
+                                     const std::string& what, double space_fraction) {
+  if (absl::Status space = space_guard_->Check(space_fraction); !space.ok()) {
+    return absl::Status(space.code(), absl::StrCat(what, ": ", space.message()));
+  }
   rocksdb::WriteOptions write_options;
   write_options.sync = sync;
   return FromRocks(db_->Write(write_options, batch), what);
@@ -333,7 +344,8 @@ absl::Status RocksDbMapStore::DeleteMap(const std::string& map_id) {
     TOPOS_RETURN_IF_ERROR(
         FromRocks(batch.Delete(meta_, absl::StrCat(kMapRequestPrefix, map_id)), "batching"));
   }
-  return Commit(&batch, /*sync=*/true, "deleting the map");
+  // Half the reserve: deleting a map is how an operator frees space.
+  return Commit(&batch, /*sync=*/true, "deleting the map", /*space_fraction=*/0.5);
 }
 
 absl::Status RocksDbMapStore::Write(const MapWriteBatch& batch) {
