@@ -71,6 +71,9 @@ absl::Status CheckMap(storage::MapStore* store, const std::string& map_id,
     } else if (place_ids.count(place_id) == 0) {
       problem(absl::StrCat("event ", record.key, " names ", place, ", which is not stored"));
     }
+    if (event.map() != map.name()) {
+      problem(absl::StrCat("event ", record.key, " is of map '", event.map(), "'"));
+    }
   }
 
   absl::StatusOr<std::vector<storage::StoredRecord>> sessions =

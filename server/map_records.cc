@@ -158,4 +158,23 @@ absl::StatusOr<std::map<uint64_t, topos::v1::DetectorFrame>> ReadSessionFrames(
   }
 }
 
+absl::Status RetargetArchiveEvents(const std::string& map_id, topos::v1::MapArchive* archive) {
+  for (topos::v1::MapRecord& record : *archive->mutable_records()) {
+    if (record.kind() != RECORD_KIND_EVENT) continue;
+    TOPOS_ASSIGN_OR_RETURN(topos::v1::NavigateEvent event,
+                           Parse<topos::v1::NavigateEvent>(record.value(), "event " + record.key()));
+    std::string* place = event.has_place_learned() ? event.mutable_place_learned()->mutable_place()
+                                                   : event.mutable_place_recognized()->mutable_place();
+    absl::StatusOr<PlaceRef> name = ParsePlaceName(*place, "place");
+    if (!name.ok()) {
+      return absl::DataLossError(absl::StrCat("archived event ", record.key(),
+                                              " names no place: '", *place, "'"));
+    }
+    *place = PlaceName(map_id, name->place_id);
+    event.set_map(MapName(map_id));
+    record.set_value(event.SerializeAsString());
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace topos::server::records

@@ -33,6 +33,7 @@
 #include "google/protobuf/timestamp.pb.h"
 #include "storage/map_store.h"
 #include "topos/v1/detector_state.pb.h"
+#include "topos/v1/map_archive.pb.h"
 #include "topos/v1/memory_state.pb.h"
 #include "topos/v1/navigate.pb.h"
 #include "topos/v1/session.pb.h"
@@ -80,6 +81,14 @@ absl::StatusOr<std::optional<topos::v1::SessionRecord>> ReadSession(storage::Map
 // naming the record when one is not a frame of that session.
 absl::StatusOr<std::map<uint64_t, topos::v1::DetectorFrame>> ReadSessionFrames(
     storage::MapStore* store, const std::string& map_id, const std::string& session_id);
+
+// ---- Archives -----------------------------------------------------------------
+
+// Points the events of an archive at map `map_id` (ImportMap under an id
+// other than the exported one): each event's map and place names, which
+// name the map they were written in. DATA_LOSS naming the record when an
+// event does not parse or names no place.
+absl::Status RetargetArchiveEvents(const std::string& map_id, topos::v1::MapArchive* archive);
 
 }  // namespace topos::server::records
 

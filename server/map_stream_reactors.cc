@@ -7,6 +7,7 @@
 #include "base/field_status.h"
 #include "base/status_macros.h"
 #include "core/map_config.h"
+#include "server/map_records.h"
 #include "server/resource_names.h"
 #include "storage/crc32c.h"
 
@@ -447,6 +448,8 @@ absl::Status ImportMapReactor::Commit() {
   }
   // The archive must be usable by this build before anything is stored.
   TOPOS_RETURN_IF_ERROR(MapPipelineOf(archive.map()).status());
+  // Its events name the exported map; they must name this one.
+  TOPOS_RETURN_IF_ERROR(records::RetargetArchiveEvents(map_id_, &archive));
   TOPOS_RETURN_IF_ERROR(env_->registry->store().ImportMap(map_id_, MapName(map_id_), archive));
   absl::StatusOr<std::shared_ptr<MapRuntime>> runtime = env_->registry->Get(map_id_);
   if (!runtime.ok()) {

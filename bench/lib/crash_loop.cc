@@ -328,11 +328,12 @@ class CrashLoop {
       std::this_thread::sleep_for(std::chrono::milliseconds(kFrameIntervalMs));
       v1::NavigateRequest request;
       *request.mutable_frame() = frame;
+      // Before the write: a frame the server may have seen counts as sent.
+      robot->max_sent = std::max(robot->max_sent, frame.sequence_number());
       if (!stream->Write(request)) {
         all_sent = false;
         break;
       }
-      robot->max_sent = std::max(robot->max_sent, frame.sequence_number());
       std::lock_guard<std::mutex> lock(mu_);
       ++report_.frames_sent;
     }
