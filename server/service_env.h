@@ -80,6 +80,10 @@ struct ServiceEnv {
 
   MapRegistry* const registry;
   WorkerPool* const pool;
+  // Recognize runs here, not on `pool`: a long query (up to
+  // max_recognize_frames frames to decode and describe) then takes only
+  // these threads, and streams and the other RPCs keep theirs. Null: `pool`.
+  WorkerPool* query_pool = nullptr;
   ServerMetrics* const metrics;
   // Who may do what; every handler asks it first.
   AccessControl* const access;

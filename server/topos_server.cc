@@ -4,6 +4,7 @@
 #include <iostream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/strings/str_cat.h"
@@ -32,6 +33,7 @@ struct ToposServer::Impl {
   std::unique_ptr<storage::MapStore> store;
   std::unique_ptr<ServerMetrics> metrics;
   std::unique_ptr<WorkerPool> pool;
+  std::unique_ptr<WorkerPool> query_pool;
   std::unique_ptr<MapRegistry> registry;
   std::unique_ptr<ServiceEnv> env;
   std::unique_ptr<ToposService> service;
@@ -55,6 +57,18 @@ storage::MapStoreOptions StoreOptions(const ServerOptions& options) {
   storage::MapStoreOptions store;
   store.min_free_disk_bytes = static_cast<uint64_t>(std::max<int64_t>(0, options.min_free_disk_bytes));
   return store;
+}
+
+// civetweb (under prometheus::Exposer) gives each accepted connection one
+// of its threads until the request has arrived. With its defaults (2
+// threads, 30 s to send a request) two idle TCP connections blocked every
+// scrape; now an idle connection holds one of 8 threads for at most 3 s.
+constexpr char kMetricsThreads[] = "8";
+constexpr char kMetricsRequestTimeoutMs[] = "3000";
+
+std::vector<std::string> ExposerOptions(const std::string& listen) {
+  return {"listening_ports",    listen, "num_threads", kMetricsThreads, "request_timeout_ms",
+          kMetricsRequestTimeoutMs};
 }
 
 }  // namespace
@@ -83,6 +97,9 @@ absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOpti
   limits.max_message_bytes = options.max_message_bytes;
   impl->env = std::make_unique<ServiceEnv>(impl->registry.get(), impl->pool.get(),
                                            impl->metrics.get(), impl->access.get(), limits);
+  // Half the workers for Recognize, so queries cannot starve streams.
+  impl->query_pool = std::make_unique<WorkerPool>(std::max(1, options.worker_threads / 2));
+  impl->env->query_pool = impl->query_pool.get();
   impl->service = std::make_unique<ToposService>(impl->env.get());
 
   grpc::EnableDefaultHealthCheckService(true);
@@ -106,7 +123,7 @@ absl::StatusOr<std::unique_ptr<ToposServer>> ToposServer::Start(const ServerOpti
   }
   if (!options.metrics_listen.empty()) {
     try {
-      impl->exposer = std::make_unique<prometheus::Exposer>(options.metrics_listen);
+      impl->exposer = std::make_unique<prometheus::Exposer>(ExposerOptions(options.metrics_listen));
       impl->exposer->RegisterCollectable(impl->metrics->registry());
       const auto ports = impl->exposer->GetListeningPorts();
       impl->metrics_port = ports.empty() ? 0 : ports.front();
@@ -148,7 +165,8 @@ void ToposServer::Shutdown() {
                           std::chrono::milliseconds(impl_->options.drain_grace_ms));
   impl_->server->Wait();
   impl_->server.reset();
-  impl_->pool.reset();  // runs what is queued, joins
+  impl_->query_pool.reset();  // runs what is queued (cancelled by now: short), joins
+  impl_->pool.reset();        // runs what is queued, joins
   impl_->exposer.reset();
   impl_->service.reset();
   impl_->env.reset();

@@ -34,20 +34,42 @@ absl::StatusOr<int> ResolvePageSize(int page_size, const std::string& field) {
   return std::min(page_size, kMaxPageSize);
 }
 
+namespace {
+
+// Not OK once the client cancelled the call or its deadline passed: work
+// for it would be thrown away.
+absl::Status CallStillWanted(grpc::CallbackServerContext* context) {
+  if (std::chrono::system_clock::now() >= context->deadline()) {
+    return absl::DeadlineExceededError("the call's deadline passed");
+  }
+  if (context->IsCancelled()) return absl::CancelledError("the client cancelled the call");
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 grpc::ServerUnaryReactor* ToposService::RunUnary(grpc::CallbackServerContext* context,
                                                  const char* method,
                                                  std::function<absl::Status(const Caller&)> handler) {
+  return RunOn(env_->pool, context, method, std::move(handler));
+}
+
+grpc::ServerUnaryReactor* ToposService::RunOn(WorkerPool* pool,
+                                              grpc::CallbackServerContext* context,
+                                              const char* method,
+                                              std::function<absl::Status(const Caller&)> handler) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   const auto start = std::chrono::steady_clock::now();
   if (env_->draining.load()) {
     reactor->Finish(grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"));
     return reactor;
   }
-  env_->pool->Submit([this, context, reactor, method, start, handler = std::move(handler)] {
+  pool->Submit([this, context, reactor, method, start, handler = std::move(handler)] {
     // Who first: a caller without valid credentials learns nothing else,
     // not even whether its request was well formed.
     absl::StatusOr<Caller> caller = env_->access->Authenticate(CredentialsOf(*context));
-    absl::Status status = caller.ok() ? handler(*caller) : caller.status();
+    absl::Status status = caller.ok() ? CallStillWanted(context) : caller.status();
+    if (status.ok()) status = handler(*caller);
     env_->metrics->ObserveRpc(
         method, CodeName(static_cast<int>(status.code())),
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -136,7 +158,8 @@ ToposService::Navigate(grpc::CallbackServerContext* context) {
 grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* context,
                                                   const topos::v1::RecognizeRequest* request,
                                                   topos::v1::RecognizeResponse* response) {
-  return RunUnary(context, "Recognize", [this, request, response](const Caller& caller) -> absl::Status {
+  WorkerPool* pool = env_->query_pool != nullptr ? env_->query_pool : env_->pool;
+  return RunOn(pool, context, "Recognize", [this, context, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->map(), "map"));
     TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_READ));
     if (request->frames_size() == 0 || request->frames_size() > env_->limits.max_recognize_frames) {
@@ -147,6 +170,9 @@ grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* c
     std::vector<uint64_t> ids;
     std::vector<std::vector<float>> descriptors;
     for (int i = 0; i < request->frames_size(); ++i) {
+      // Each frame is a decode and a descriptor: stop as soon as nobody
+      // waits for the answer.
+      TOPOS_RETURN_IF_ERROR(CallStillWanted(context));
       TOPOS_ASSIGN_OR_RETURN(FrameFeatures features,
                              DescribeFrame(request->frames(i), runtime->extractor(), env_->decoder,
                                            absl::StrCat("frames[", i, "]"), env_->metrics));

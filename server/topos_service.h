@@ -61,6 +61,10 @@ class ToposService final : public topos::v1::Topos::CallbackService {
   // handler authorizes the caller on its map before looking the map up.
   grpc::ServerUnaryReactor* RunUnary(grpc::CallbackServerContext* context, const char* method,
                                      std::function<absl::Status(const Caller&)> handler);
+  // The same on `pool` (RunUnary: the worker pool). A call whose deadline
+  // passed or that was cancelled while it waited is not started.
+  grpc::ServerUnaryReactor* RunOn(WorkerPool* pool, grpc::CallbackServerContext* context,
+                                  const char* method, std::function<absl::Status(const Caller&)> handler);
 
   ServiceEnv* const env_;
 };
