@@ -253,19 +253,34 @@ uint8_t GatedHueCode(uint8_t hue, uint8_t saturation, uint8_t value,
   return static_cast<uint8_t>(hue + 38);
 }
 
+namespace {
+
+// The ranges of BubbleDescriptorOptions' camera fields (see the header).
+constexpr double kMinFocalWidths = 0.1;
+constexpr double kMaxFocalWidths = 5.0;
+constexpr int kMaxReferenceWidth = 65536;
+constexpr int kMinWorkingWidth = 16;
+constexpr int kMaxWorkingWidth = 4096;
+
+}  // namespace
+
 absl::Status BubbleDescriptorOptions::Validate() const {
   TOPOS_RETURN_IF_ERROR(illumination.Validate());
-  if (!std::isfinite(focal_length_px) || focal_length_px <= 0.0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("focal_length_px must be finite and > 0, got ", focal_length_px));
+  if (reference_width < 1 || reference_width > kMaxReferenceWidth) {
+    return absl::InvalidArgumentError(absl::StrCat("reference_width must be in [1, ",
+                                                   kMaxReferenceWidth, "], got ", reference_width));
   }
-  if (reference_width < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("reference_width must be >= 1, got ", reference_width));
+  if (!std::isfinite(focal_length_px) || focal_length_px < kMinFocalWidths * reference_width ||
+      focal_length_px > kMaxFocalWidths * reference_width) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "focal_length_px must be in [", kMinFocalWidths * reference_width, ", ",
+        kMaxFocalWidths * reference_width, "] (", kMinFocalWidths, " to ", kMaxFocalWidths,
+        " times reference_width ", reference_width, "), got ", focal_length_px));
   }
-  if (working_width < 16 || working_width > 8192) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("working_width must be in [16, 8192], got ", working_width));
+  if (working_width < kMinWorkingWidth || working_width > kMaxWorkingWidth) {
+    return absl::InvalidArgumentError(absl::StrCat("working_width must be in [", kMinWorkingWidth,
+                                                   ", ", kMaxWorkingWidth, "], got ",
+                                                   working_width));
   }
   for (const auto& [name, value] : {std::pair<const char*, int>{"val_lower", val_lower},
                                     {"val_upper", val_upper},

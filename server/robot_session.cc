@@ -223,9 +223,15 @@ absl::Status RobotSession::ProcessFrame(const topos::v1::Frame& frame, const Ima
   // A refused frame (bad bytes, wrong size, wrong descriptor) is handled:
   // re-sending it cannot help, so it counts as processed and the next
   // acknowledgement covers it. Otherwise a client that keeps unacknowledged
-  // frames for re-sending would stall behind a run of refused frames.
+  // frames for re-sending would stall behind a run of refused frames. Only
+  // the next expected number moves the position, though: a refused frame
+  // numbered far ahead (2^64 - 1) would otherwise make every later frame a
+  // DUPLICATE. Beyond a gap it is refused and the position stays.
   auto refuse = [&](const absl::Status& status) {
     frame_error(status);
+    if (frame.sequence_number() != record_.last_processed_sequence_number() + 1) {
+      return absl::OkStatus();
+    }
     record_.set_last_processed_sequence_number(frame.sequence_number());
     ++unsaved_refusals_;
     if (unsaved_frames_ + unsaved_refusals_ >= options_.checkpoint_interval) {

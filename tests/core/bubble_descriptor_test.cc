@@ -480,7 +480,17 @@ TEST(BubbleDescriptorTest, RejectsBadOptions) {
   options.reference_width = 0;
   expect_invalid(options, "reference_width");
   options = {};
+  options.focal_length_px = 1e308;  // every frame would fail
+  expect_invalid(options, "focal_length_px");
+  options.focal_length_px = 0.09 * options.reference_width;
+  expect_invalid(options, "focal_length_px");
+  options = {};
+  options.reference_width = 65537;
+  expect_invalid(options, "reference_width");
+  options = {};
   options.working_width = 4;
+  expect_invalid(options, "working_width");
+  options.working_width = 4097;
   expect_invalid(options, "working_width");
   options = {};
   options.val_lower = 300;
@@ -492,6 +502,27 @@ TEST(BubbleDescriptorTest, RejectsBadOptions) {
   options = {};
   options.sat_lower = -1;
   expect_invalid(options, "sat_lower");
+}
+
+// Every camera value the range admits builds a descriptor (the documented
+// working widths once reached a filter bank of 359, over its limit of 255).
+TEST(BubbleDescriptorTest, TheEdgesOfTheCameraRangesAreUsable) {
+  for (int working_width : {16, 640, 4096}) {
+    BubbleDescriptorOptions options;
+    options.working_width = working_width;
+    EXPECT_TRUE(BubbleDescriptor::Create(options).ok()) << working_width;
+  }
+  for (double widths : {0.1, 5.0}) {
+    BubbleDescriptorOptions options;
+    options.focal_length_px = widths * options.reference_width;
+    absl::StatusOr<std::unique_ptr<BubbleDescriptor>> descriptor =
+        BubbleDescriptor::Create(options);
+    ASSERT_TRUE(descriptor.ok()) << widths << ": " << descriptor.status();
+    cv::Mat frame(480, 640, CV_8UC3);
+    cv::randu(frame, 0, 255);
+    FrameFeatures features;
+    EXPECT_TRUE((*descriptor)->Compute(frame, &features).ok()) << widths;
+  }
 }
 
 TEST(BubbleDescriptorTest, RejectsBadFramesAndLeavesTheOutputAlone) {
