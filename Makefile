@@ -9,7 +9,7 @@ CMAKE_FLAGS ?=
 export CCACHE_BASEDIR := $(CURDIR)
 export CCACHE_NOHASHDIR := 1
 
-.PHONY: all deps configure build test demo bench format clean check-image thread-safety
+.PHONY: all deps configure build test demo bench format clean check-image stress thread-safety
 
 all: build
 
@@ -42,6 +42,15 @@ bench: build
 # make test: thread_safety_check).
 thread-safety: configure
 	@python3 scripts/check-thread-safety.py $(BUILD_DIR)
+
+# The long fault runs of RELIABILITY.md (`make test` runs a bounded 20-kill
+# crash loop): the seeded SIGKILL loop with many kills. Exit 1 when anything
+# acknowledged or announced was lost.
+STRESS_KILLS ?= 300
+STRESS_SEED ?= 1
+stress: build
+	@$(BUILD_DIR)/bin/topos-crashloop --server $(BUILD_DIR)/bin/topos-server \
+	  --kills $(STRESS_KILLS) --seed $(STRESS_SEED)
 
 format:
 	@find core storage server client bench tests -name '*.h' -o -name '*.cc' | xargs clang-format -i

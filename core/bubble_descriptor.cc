@@ -255,7 +255,12 @@ uint8_t GatedHueCode(uint8_t hue, uint8_t saturation, uint8_t value,
 
 namespace {
 
-// The ranges of BubbleDescriptorOptions' camera fields (see the header).
+// The ranges of BubbleDescriptorOptions' camera fields (as map.proto's
+// CameraGeometry documents them). The focal length is 0.1..5 reference
+// widths, a horizontal field of view of 11.4 to 157 degrees: outside it a
+// frame spans a degree or two of pan or tilt and every frame would fail
+// (1e308 once passed). Working widths stop at 4096, a 181-pixel filter
+// bank (FilterSizeForWorkingWidth); banks stop at 255, which 5829 passes.
 constexpr double kMinFocalWidths = 0.1;
 constexpr double kMaxFocalWidths = 5.0;
 constexpr int kMaxReferenceWidth = 65536;

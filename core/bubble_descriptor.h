@@ -78,16 +78,12 @@ struct BubbleDescriptorOptions {
   IlluminationOptions illumination;
 
   // Camera geometry: the focal length in pixels for a frame `reference_width`
-  // pixels wide (the original's 466 px at 640 x 480). The focal length is
-  // 0.1..5 reference widths: a horizontal field of view of 11.4° to 157°
-  // (outside it a frame spans a degree or two of pan and tilt, and every
-  // frame would fail); reference_width 1..65536.
+  // pixels wide (the original's 466 px at 640 x 480).
   double focal_length_px = 466.0;
   int reference_width = 640;
 
-  // Frames wider than this are resized to it first (16..4096). The filter
-  // size scales with it: 29 x 29 at 640 (FilterSizeForWorkingWidth), 181 at
-  // 4096 (filter banks stop at 255, which a width of 5829 would pass).
+  // Frames wider than this are resized to it first (16..8192). The filter
+  // size scales with it: 29 x 29 at 640 (FilterSizeForWorkingWidth).
   int working_width = 640;
 
   // Hue gating thresholds on the 8-bit V and S (0..255; the launch files'

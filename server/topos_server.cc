@@ -55,7 +55,8 @@ namespace {
 
 storage::MapStoreOptions StoreOptions(const ServerOptions& options) {
   storage::MapStoreOptions store;
-  store.min_free_disk_bytes = static_cast<uint64_t>(std::max<int64_t>(0, options.min_free_disk_bytes));
+  store.min_free_disk_bytes =
+      static_cast<uint64_t>(std::max<int64_t>(0, options.min_free_disk_bytes));
   return store;
 }
 

@@ -1,9 +1,7 @@
 #include "bench/lib/crash_loop.h"
 
-#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -582,27 +580,9 @@ class CrashLoop {
   // Runs `topos-server --check-data-dir` on the (stopped) server's directory.
   void CheckDataDir(const std::string& when) {
     if (!options_.check_data_dir) return;
-    int fds[2];
-    if (::pipe2(fds, O_CLOEXEC) != 0) {
-      Violation("pipe2 failed");
-      return;
-    }
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      ::dup2(fds[1], STDOUT_FILENO);
-      ::dup2(fds[1], STDERR_FILENO);
-      ::execl(options_.server_binary.c_str(), options_.server_binary.c_str(), "--check-data-dir",
-              options_.data_dir.c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    ::close(fds[1]);
     std::string output;
-    char buffer[4096];
-    ssize_t n;
-    while ((n = ::read(fds[0], buffer, sizeof(buffer))) > 0) output.append(buffer, n);
-    ::close(fds[0]);
-    int wait_status = 0;
-    ::waitpid(pid, &wait_status, 0);
+    const int wait_status = RunAndCapture(
+        {options_.server_binary, "--check-data-dir", options_.data_dir}, &output);
     ++report_.data_dir_checks;
     if (!WIFEXITED(wait_status) || WEXITSTATUS(wait_status) != 0) {
       Violation(absl::StrCat("--check-data-dir ", when, " failed: ", output));
@@ -626,30 +606,6 @@ class CrashLoop {
 absl::StatusOr<CrashLoopReport> RunCrashLoop(const CrashLoopOptions& options) {
   CrashLoop loop(options);
   return loop.Run();
-}
-
-std::string CrashLoopReportJson(const CrashLoopReport& r) {
-  std::string violations;
-  for (const std::string& v : r.violations) {
-    std::string escaped;
-    for (char c : v) {
-      if (c == '"' || c == '\\') escaped += '\\';
-      escaped += (c == '\n' ? ' ' : c);
-    }
-    absl::StrAppend(&violations, violations.empty() ? "" : ",", "\"", escaped, "\"");
-  }
-  return absl::StrCat(
-      "{\"seed\":", r.seed, ",\"kills\":", r.kills, ",\"restarts\":", r.restarts,
-      ",\"kills_during_import\":", r.kills_during_import,
-      ",\"kills_during_delete\":", r.kills_during_delete,
-      ",\"kills_during_export\":", r.kills_during_export,
-      ",\"sessions_resumed\":", r.sessions_resumed, ",\"sessions_opened\":", r.sessions_opened,
-      ",\"frames_sent\":", r.frames_sent, ",\"frames_acknowledged\":", r.frames_acknowledged,
-      ",\"resent_frames_checked\":", r.resent_frames_checked,
-      ",\"place_checks\":", r.place_checks, ",\"places_announced\":", r.places_announced,
-      ",\"imports_acknowledged\":", r.imports_acknowledged,
-      ",\"deletes_acknowledged\":", r.deletes_acknowledged,
-      ",\"data_dir_checks\":", r.data_dir_checks, ",\"violations\":[", violations, "]}");
 }
 
 }  // namespace topos::bench

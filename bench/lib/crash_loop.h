@@ -100,6 +100,10 @@ absl::StatusOr<CrashLoopReport> RunCrashLoop(const CrashLoopOptions& options);
 // The report as one JSON object (keys as the field names).
 std::string CrashLoopReportJson(const CrashLoopReport& report);
 
+// Runs argv[0] with `argv` as a child, its stdout and stderr appended to
+// `output`; its wait status (as from waitpid), or -1 when it cannot start.
+int RunAndCapture(const std::vector<std::string>& argv, std::string* output);
+
 }  // namespace topos::bench
 
 #endif  // TOPOS_BENCH_LIB_CRASH_LOOP_H_
