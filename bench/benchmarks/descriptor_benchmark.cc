@@ -181,7 +181,7 @@ const char* CamelName(IlluminationMethod method) {
 struct Size {
   int width, height;
 };
-constexpr Size kSizes[] = {{640, 480}, {960, 540}, {640, 360}};
+constexpr Size kSizes[] = {{640, 480}, {960, 540}, {640, 360}, {1280, 720}};
 
 int RegisterAll() {
   for (const Size& size : kSizes) {

@@ -28,9 +28,12 @@ struct FrameSize {
 };
 
 // 640x480 is the target camera; 960x540 and 640x360 are the native day and
-// night GardensPoint sizes.
-constexpr FrameSize kSizes[] = {
-    {640, 480, "day_right"}, {960, 540, "day_right"}, {640, 360, "night_right"}};
+// night GardensPoint sizes; 1280x720 (the day frame scaled up) stands for an
+// HD camera.
+constexpr FrameSize kSizes[] = {{640, 480, "day_right"},
+                                {960, 540, "day_right"},
+                                {640, 360, "night_right"},
+                                {1280, 720, "day_right"}};
 
 struct NamedMethod {
   IlluminationMethod method;

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "bench/lib/synthetic_descriptors.h"
@@ -11,6 +12,7 @@
 #include "core/frame_features.h"
 #include "grpcpp/grpcpp.h"
 #include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
 #include "server/image_decoder.h"
 #include "server/topos_server.h"
 #include "storage/map_store.h"
@@ -55,6 +57,62 @@ void BM_DecodeJpeg(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_DecodeJpeg)->Name("BM_DecodeJpeg/960x540")->Unit(benchmark::kMillisecond);
+
+// A real GardensPoint day frame at the given size as a quality-90 JPEG (the
+// bytes BM_JpegDecode decodes); a noise JPEG when the data is absent.
+std::string DayFrameJpeg(int width, int height) {
+  const std::filesystem::path path = std::filesystem::path(TOPOS_DATA_DIR) /
+                                     "GardensPointWalking" / "day_right" / "Image000.jpg";
+  cv::Mat frame = cv::imread(path.string(), cv::IMREAD_COLOR);
+  if (frame.empty()) return NoiseJpeg(width, height);
+  cv::resize(frame, frame, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  std::vector<uchar> bytes;
+  cv::imencode(".jpg", frame, bytes, {cv::IMWRITE_JPEG_QUALITY, 90});
+  return std::string(bytes.begin(), bytes.end());
+}
+
+// BM_DecodePath/<W>x<H>/server: the server's decode path (header checks,
+// trailer check, decode) on the same bytes as BM_DecodePath/<W>x<H>/imdecode,
+// a plain cv::imdecode(IMREAD_COLOR); their ratio is the path's overhead.
+void BM_DecodePath(benchmark::State& state, int width, int height, bool server_path) {
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  topos::v1::EncodedImage image;
+  image.set_data(DayFrameJpeg(width, height));
+  image.set_width(width);
+  image.set_height(height);
+  const server::ImageDecoder decoder(16 << 20);
+  const cv::Mat buffer(1, static_cast<int>(image.data().size()), CV_8UC1,
+                       const_cast<char*>(image.data().data()));
+  for (auto _ : state) {
+    if (server_path) {
+      auto decoded = decoder.DecodeEncoded(image, "frame");
+      if (!decoded.ok()) {
+        state.SkipWithError(std::string(decoded.status().message()).c_str());
+        break;
+      }
+      benchmark::DoNotOptimize(decoded->data);
+    } else {
+      cv::Mat decoded = cv::imdecode(buffer, cv::IMREAD_COLOR);
+      benchmark::DoNotOptimize(decoded.data);
+    }
+  }
+  state.counters["jpeg_bytes"] = static_cast<double>(image.data().size());
+  cv::setNumThreads(threads);
+}
+
+[[maybe_unused]] const bool kDecodePathRegistered = [] {
+  for (const auto& [width, height] : {std::pair{640, 480}, {960, 540}, {1280, 720}}) {
+    const std::string dims = std::to_string(width) + "x" + std::to_string(height);
+    for (const bool server_path : {true, false}) {
+      benchmark::RegisterBenchmark(
+          ("BM_DecodePath/" + dims + (server_path ? "/server" : "/imdecode")).c_str(),
+          BM_DecodePath, width, height, server_path)
+          ->Unit(benchmark::kMicrosecond);
+    }
+  }
+  return true;
+}();
 
 // One synced WriteBatch with a session-sized record: the cost of every
 // acknowledgement.
