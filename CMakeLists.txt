@@ -81,6 +81,9 @@ topos_library(topos_base base
 topos_library(topos_core core
   PUBLIC_DEPS topos_base topos_proto ${OpenCV_LIBS} Eigen3::Eigen
   PRIVATE_DEPS libsvm::libsvm)
+# ResizeArea equals cv::resize bit for bit only with OpenCV's separate
+# roundings of products and sums (core/area_resize.h).
+set_source_files_properties(core/area_resize.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # storage knows records as bytes: it needs the protos and base, not core.
 topos_library(topos_storage storage
   PUBLIC_DEPS topos_base topos_proto RocksDB::rocksdb-shared)

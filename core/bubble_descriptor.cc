@@ -14,6 +14,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
+#include "core/area_resize.h"
 #include "core/bubble_cell_means.h"
 #include "core/bubble_invariants.h"
 #include "core/illumination_simd.h"
@@ -331,7 +332,7 @@ absl::StatusOr<cv::Mat> BubbleDescriptor::ToWorkingSize(const cv::Mat& frame) co
                                                options_.working_width / frame.cols)));
   cv::Mat resized;
   try {
-    cv::resize(frame, resized, cv::Size(options_.working_width, height), 0, 0, cv::INTER_AREA);
+    ResizeArea(frame, cv::Size(options_.working_width, height), resized);
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("resizing the frame failed: ", e.what()));
   }

@@ -3,7 +3,8 @@
 //
 // Compute(frame) runs, in order:
 //   1. Working size. A frame wider than `working_width` is first resized
-//      with INTER_AREA to that width (height in proportion). A 4000 x 3000
+//      with INTER_AREA to that width (height in proportion; core/area_resize.h,
+//      cv::resize's result made faster). A 4000 x 3000
 //      photo therefore costs about as much as a 640 x 480 frame, and the
 //      descriptor depends on the field of view, not on the sensor's pixels.
 //   2. Illumination (core/illumination.h) on the working-size frame.

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/area_resize.h"
 #include "core/frame_features.h"
 #include "opencv2/imgproc.hpp"
 
@@ -32,7 +33,7 @@ absl::Status GradientBlock::Compute(const cv::Mat& illuminated, std::span<float>
     // Resize first, then grey: both are linear, so the order does not change
     // the result (up to float rounding), and the conversion then runs on
     // 128 x 64 pixels instead of the whole frame.
-    cv::resize(illuminated, small, cv::Size(kWidth, kHeight), 0, 0, cv::INTER_AREA);
+    ResizeArea(illuminated, cv::Size(kWidth, kHeight), small);
     const cv::Mat* thumbnail = &small;
     if (small.channels() == 3) {
       cv::cvtColor(small, grey, cv::COLOR_BGR2GRAY);
