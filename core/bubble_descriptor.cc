@@ -120,7 +120,7 @@ bool AllInUnitInterval(const cv::Mat& image) {
 // Per-thread scratch, reused from frame to frame: fresh multi-megabyte
 // buffers cost more in page faults than the arithmetic on them.
 struct Scratch {
-  cv::Mat grey, hue_source, hsv;
+  cv::Mat hsv;
 };
 
 // Cell means of per-pixel 8-bit values, straight from the rows: the cells
@@ -341,14 +341,10 @@ absl::StatusOr<cv::Mat> BubbleDescriptor::ToWorkingSize(const cv::Mat& frame) co
 
 absl::Status BubbleDescriptor::Compute(const cv::Mat& frame, FrameFeatures* out) const {
   TOPOS_ASSIGN_OR_RETURN(cv::Mat working, ToWorkingSize(frame));
-  absl::StatusOr<cv::Mat> illuminated;
-  try {
-    illuminated = ApplyIllumination(working, options_.illumination);
-  } catch (const cv::Exception& e) {
-    return absl::InternalError(absl::StrCat("illumination: OpenCV failed: ", e.what()));
-  }
-  if (!illuminated.ok()) return illuminated.status();
-  return ComputeChecked(*illuminated, working, out);
+  // Per-thread, reused from frame to frame (see Scratch).
+  thread_local IlluminatedPlanes planes;
+  TOPOS_RETURN_IF_ERROR(ApplyIlluminationPlanes(working, options_.illumination, &planes));
+  return ComputeChecked(planes, working, out);
 }
 
 absl::Status BubbleDescriptor::ComputeFromIlluminated(const cv::Mat& illuminated,
@@ -368,10 +364,16 @@ absl::Status BubbleDescriptor::ComputeFromIlluminated(const cv::Mat& illuminated
   if (!AllInUnitInterval(illuminated)) {
     return absl::InvalidArgumentError("illuminated image has values outside [0, 1] or NaN");
   }
-  return ComputeChecked(illuminated, working_frame, out);
+  IlluminatedPlanes planes;
+  try {
+    PlanesOfIlluminated(illuminated, &planes);
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(absl::StrCat("bubble descriptor: OpenCV failed: ", e.what()));
+  }
+  return ComputeChecked(planes, working_frame, out);
 }
 
-absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
+absl::Status BubbleDescriptor::ComputeChecked(const IlluminatedPlanes& planes,
                                               const cv::Mat& working_frame,
                                               FrameFeatures* out) const {
   const int width = working_frame.cols;
@@ -382,12 +384,8 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
   features.descriptor.assign(length(), 0.0f);
   thread_local Scratch scratch;
   try {
-    cv::Mat grey = illuminated;
-    if (illuminated.channels() == 3) {
-      cv::cvtColor(illuminated, scratch.grey, cv::COLOR_BGR2GRAY);
-      grey = scratch.grey;
-    }
-    const std::vector<Eigen::MatrixXd> filter_means = FilterCellMeans(grey, filter_bank_, *table);
+    const std::vector<Eigen::MatrixXd> filter_means =
+        FilterCellMeans(planes.grey, filter_bank_, *table);
     for (int f = 0; f < kBubbleFilterCount; ++f) {
       ComputeBubbleInvariants(
           table->basis, filter_means[f],
@@ -395,9 +393,8 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
     }
 
     cv::Mat hue_source;
-    if (illuminated.channels() == 3) {
-      illuminated.convertTo(scratch.hue_source, CV_8U, 255.0);
-      hue_source = scratch.hue_source;
+    if (!planes.colour8.empty()) {
+      hue_source = planes.colour8;
     } else if (options_.single_channel_hue == SingleChannelHue::kFrameHue) {
       hue_source = working_frame;
     }
@@ -409,7 +406,7 @@ absl::Status BubbleDescriptor::ComputeChecked(const cv::Mat& illuminated,
 
     if (options_.gradient_block) {
       TOPOS_RETURN_IF_ERROR(gradient_block_.Compute(
-          illuminated, std::span<float>(features.descriptor.data() + kGradientBlockBegin,
+          planes.grey, std::span<float>(features.descriptor.data() + kGradientBlockBegin,
                                         kGradientBlockLength)));
     }
 

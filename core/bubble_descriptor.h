@@ -7,7 +7,10 @@
 //      cv::resize's result made faster). A 4000 x 3000
 //      photo therefore costs about as much as a 640 x 480 frame, and the
 //      descriptor depends on the field of view, not on the sensor's pixels.
-//   2. Illumination (core/illumination.h) on the working-size frame.
+//   2. Illumination (core/illumination.h) on the working-size frame; the
+//      steps below read only its grey and its 8-bit colour
+//      (IlluminatedPlanes), which ApplyIlluminationPlanes makes without the
+//      full-resolution float colour image.
 //   3. Six bubbles over the pan/tilt cells of the working-size frame
 //      (core/pan_tilt_table.h), with the focal length scaled to its width:
 //      f = focal_length_px * width / reference_width. So GardensPoint's
@@ -22,7 +25,7 @@
 //      bubbles in bank order, 500..599 the hue bubble, each block indexed
 //      10 * h_pan + h_tilt.
 //   5. With `gradient_block`, values 600..1355 are the gradient-orientation
-//      block of the illuminated frame (core/gradient_block.h). The length is
+//      block of the grey illuminated frame (core/gradient_block.h). The length is
 //      600 without it, 1356 with it, whatever the other options.
 //
 // Hue code, from the 8-bit HSV (H 0..179, S and V 0..255) of the image the
@@ -129,7 +132,7 @@ class BubbleDescriptor final : public DescriptorExtractor {
   // Step 1: validates `frame` and returns it at working size (the frame
   // itself, not a copy, when it is not wider than working_width).
   absl::StatusOr<cv::Mat> ToWorkingSize(const cv::Mat& frame) const;
-  // Steps 3-4: `illuminated` is ApplyIllumination's output for
+  // Steps 3-5: `illuminated` is ApplyIllumination's output for
   // `working_frame` (CV_32FC3 or CV_32FC1 in [0, 1], same size).
   absl::Status ComputeFromIlluminated(const cv::Mat& illuminated, const cv::Mat& working_frame,
                                       FrameFeatures* out) const;
@@ -143,8 +146,8 @@ class BubbleDescriptor final : public DescriptorExtractor {
  private:
   BubbleDescriptor(const BubbleDescriptorOptions& options, FilterBank filter_bank);
 
-  // ComputeFromIlluminated without the input checks.
-  absl::Status ComputeChecked(const cv::Mat& illuminated, const cv::Mat& working_frame,
+  // Steps 3-5 from the illuminated planes of `working_frame`, unchecked.
+  absl::Status ComputeChecked(const IlluminatedPlanes& planes, const cv::Mat& working_frame,
                               FrameFeatures* out) const;
 
   const BubbleDescriptorOptions options_;

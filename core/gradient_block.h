@@ -10,9 +10,10 @@
 // sun puts on a region, and orientations do not depend on either.
 //
 // What: the illuminated frame (the output of core/illumination.h, so the
-// block is illumination-compensated like the bubbles) is converted to grey,
-// resized with INTER_AREA to 128 x 64 (the whole field of view, any aspect
-// ratio), quantised to 8 bits, and described by a histogram of oriented
+// block is illumination-compensated like the bubbles) in grey -- the
+// descriptor passes the grey plane it computes anyway, so only one channel
+// is resized -- resized with INTER_AREA to 128 x 64 (the whole field of
+// view, any aspect ratio), quantised to 8 bits, and described by a histogram of oriented
 // gradients (cv::HOGDescriptor): 16 x 16-pixel cells, 9 unsigned
 // orientation bins, 2 x 2-cell blocks with a stride of one cell (7 x 3
 // blocks), each block L2-Hys normalised (clipped at 0.2, renormalised).

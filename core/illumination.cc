@@ -77,6 +77,24 @@ cv::Mat Dispatch(const cv::Mat& frame, const IlluminationOptions& options) {
   CV_Error(cv::Error::StsBadArg, "unreachable: method validated before dispatch");
 }
 
+// Validates, then runs `body` with OpenCV's exceptions turned into a Status.
+template <typename Result, typename Body>
+Result RunChecked(const cv::Mat& frame, const IlluminationOptions& options, Body body) {
+  TOPOS_RETURN_IF_ERROR(options.Validate());
+  TOPOS_RETURN_IF_ERROR(CheckFrame(frame));
+  try {
+    return body();
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(absl::StrCat("illumination (",
+                                            AsAbsl(IlluminationMethodName(options.method)),
+                                            "): OpenCV error: ", e.what()));
+  } catch (const std::bad_alloc&) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("illumination (", AsAbsl(IlluminationMethodName(options.method)),
+                     "): out of memory for a ", frame.cols, "x", frame.rows, " frame"));
+  }
+}
+
 }  // namespace
 
 std::string_view IlluminationMethodName(IlluminationMethod method) {
@@ -149,19 +167,44 @@ absl::Status IlluminationOptions::Validate() const {
 
 absl::StatusOr<cv::Mat> ApplyIllumination(const cv::Mat& frame,
                                           const IlluminationOptions& options) {
-  TOPOS_RETURN_IF_ERROR(options.Validate());
-  TOPOS_RETURN_IF_ERROR(CheckFrame(frame));
-  try {
-    return Dispatch(frame, options);
-  } catch (const cv::Exception& e) {
-    return absl::InternalError(absl::StrCat("illumination (",
-                                            AsAbsl(IlluminationMethodName(options.method)),
-                                            "): OpenCV error: ", e.what()));
-  } catch (const std::bad_alloc&) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat("illumination (", AsAbsl(IlluminationMethodName(options.method)),
-                     "): out of memory for a ", frame.cols, "x", frame.rows, " frame"));
+  return RunChecked<absl::StatusOr<cv::Mat>>(frame, options,
+                                             [&]() -> cv::Mat { return Dispatch(frame, options); });
+}
+
+void PlanesOfIlluminated(const cv::Mat& illuminated, IlluminatedPlanes* out) {
+  if (illuminated.channels() == 3) {
+    cv::cvtColor(illuminated, out->grey, cv::COLOR_BGR2GRAY);
+    illuminated.convertTo(out->colour8, CV_8U, 255.0);
+  } else {
+    illuminated.copyTo(out->grey);
+    out->colour8.release();
   }
+}
+
+absl::Status ApplyIlluminationPlanes(const cv::Mat& frame, const IlluminationOptions& options,
+                                     IlluminatedPlanes* out) {
+  namespace internal = illumination_internal;
+  return RunChecked<absl::Status>(frame, options, [&] {
+    if (options.method == IlluminationMethod::kGammaDct ||
+        options.method == IlluminationMethod::kAdaptiveGamma) {
+      cv::Mat bgr = frame;
+      if (frame.channels() == 1) cv::cvtColor(frame, bgr, cv::COLOR_GRAY2BGR);
+      internal::ReplaceValuePlanes(bgr,
+                                   options.method == IlluminationMethod::kGammaDct
+                                       ? internal::GammaDctValue(bgr, options)
+                                       : internal::AdaptiveGammaValue(bgr, options),
+                                   out);
+      return absl::OkStatus();
+    }
+    const cv::Mat illuminated = Dispatch(frame, options);
+    if (illuminated.channels() == 1) {
+      out->grey = illuminated;  // a fresh image: nothing else holds it
+      out->colour8.release();
+    } else {
+      PlanesOfIlluminated(illuminated, out);
+    }
+    return absl::OkStatus();
+  });
 }
 
 }  // namespace topos

@@ -109,6 +109,33 @@ struct IlluminationOptions {
 // allocated; INTERNAL for any other OpenCV failure (none is expected).
 absl::StatusOr<cv::Mat> ApplyIllumination(const cv::Mat& frame, const IlluminationOptions& options);
 
+// The two images the bubble descriptor reads from ApplyIllumination's
+// output (core/bubble_descriptor.h): its grey and its 8-bit colour.
+struct IlluminatedPlanes {
+  // CV_32FC1 in [0, 1]: cv::cvtColor(BGR2GRAY) of the colour output, or the
+  // single-channel output itself.
+  cv::Mat grey;
+  // CV_8UC3 BGR: the colour output converted with convertTo(CV_8U, 255)
+  // (rounded to nearest, saturated). Empty for the single-channel methods.
+  cv::Mat colour8;
+};
+
+// The planes of ApplyIllumination(frame, options), for every method equal to
+// PlanesOfIlluminated of it. Gamma DCT and adaptive gamma change only the
+// HSV value, so for them the planes are made straight from the new value, in
+// one pass, without the CV_32FC3 image (12 bytes a pixel written, then read
+// twice): colour8 bit for bit, grey up to float rounding (the grey weights
+// are applied in another order; tests/core/illumination_test.cc). Buffers
+// of the right size already in `out` are reused. Errors as
+// ApplyIllumination; on error `out` is unspecified.
+absl::Status ApplyIlluminationPlanes(const cv::Mat& frame, const IlluminationOptions& options,
+                                     IlluminatedPlanes* out);
+
+// The planes of an ApplyIllumination output (CV_32FC3 or CV_32FC1, values
+// in [0, 1]) the plain way: cv::cvtColor and convertTo. The reference of
+// ApplyIlluminationPlanes.
+void PlanesOfIlluminated(const cv::Mat& illuminated, IlluminatedPlanes* out);
+
 }  // namespace topos
 
 #endif  // TOPOS_CORE_ILLUMINATION_H_

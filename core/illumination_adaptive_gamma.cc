@@ -115,13 +115,20 @@ cv::Mat AdaptiveGammaIntensity(const cv::Mat& value, const IlluminationOptions& 
   return out;
 }
 
-cv::Mat ApplyAdaptiveGamma(const cv::Mat& bgr, const IlluminationOptions& options) {
-  const cv::Mat value = ValueChannel(bgr);
+ValueReplacement AdaptiveGammaValue(const cv::Mat& bgr, const IlluminationOptions& options) {
+  ValueReplacement out;
+  out.value = ValueChannel(bgr);
   float lowest, highest;
-  const cv::Mat intensity = AdaptiveGammaIntensity(value, options, lowest, highest);
+  out.intensity = AdaptiveGammaIntensity(out.value, options, lowest, highest);
   // A flat image keeps its corrected value rather than turning black.
-  const float flat = std::clamp(intensity.at<float>(0, 0), 0.0f, 1.0f);
-  return ReplaceValue(bgr, value, intensity, UnitStretchFor(lowest, highest, flat));
+  const float flat = std::clamp(out.intensity.at<float>(0, 0), 0.0f, 1.0f);
+  out.stretch = UnitStretchFor(lowest, highest, flat);
+  return out;
+}
+
+cv::Mat ApplyAdaptiveGamma(const cv::Mat& bgr, const IlluminationOptions& options) {
+  const ValueReplacement replacement = AdaptiveGammaValue(bgr, options);
+  return ReplaceValue(bgr, replacement.value, replacement.intensity, replacement.stretch);
 }
 
 }  // namespace topos::illumination_internal

@@ -111,6 +111,76 @@ cv::Mat ReplaceValue(const cv::Mat& bgr, const cv::Mat& value, const cv::Mat& in
   return out;
 }
 
+void ReplaceValuePlanesRow(const uint8_t* in, const uint8_t* v, const float* intensity_row,
+                           UnitStretch stretch, int n, float* grey, uint8_t* colour8) {
+  // cv::cvtColor's BGR -> grey weights (ITU-R BT.601).
+  constexpr float kBlue = 0.114f, kGreen = 0.587f, kRed = 0.299f;
+  const cv::v_float32x4 blue = cv::v_setall_f32(kBlue), green = cv::v_setall_f32(kGreen),
+                        red = cv::v_setall_f32(kRed), full = cv::v_setall_f32(255.0f);
+  const cv::v_float32x4 scale = cv::v_setall_f32(stretch.scale);
+  const cv::v_float32x4 shift = cv::v_setall_f32(stretch.shift);
+  const cv::v_float32x4 zero = cv::v_setzero_f32(), one = cv::v_setall_f32(1.0f);
+  // One channel of 16 pixels, as four float vectors, to bytes rounded to
+  // nearest (even) like convertTo; values are in [0, 255].
+  const auto to_bytes = [](const cv::v_int32x4 rounded[4]) {
+    return cv::v_pack_u(cv::v_pack(rounded[0], rounded[1]), cv::v_pack(rounded[2], rounded[3]));
+  };
+  int x = 0;
+  for (; x <= n - kSimdBytes; x += kSimdBytes) {
+    cv::v_uint8x16 b8, g8, r8;
+    cv::v_load_deinterleave(in + 3 * x, b8, g8, r8);
+    cv::v_float32x4 b[4], g[4], r[4], old_value[4];
+    WidenToFloat(b8, b);
+    WidenToFloat(g8, g);
+    WidenToFloat(r8, r);
+    WidenToFloat(cv::v_load(v + x), old_value);
+    cv::v_int32x4 rb[4], rg[4], rr[4];
+    for (int j = 0; j < 4; ++j) {
+      // The channels exactly as ReplaceValue computes them.
+      const cv::v_float32x4 new_value = cv::v_min(
+          cv::v_max(cv::v_muladd(cv::v_load(intensity_row + x + 4 * j), scale, shift), zero), one);
+      const cv::v_float32x4 factor = new_value / cv::v_max(old_value[j], one);
+      const cv::v_float32x4 black = old_value[j] == zero;
+      const cv::v_float32x4 ob = cv::v_select(black, new_value, cv::v_min(b[j] * factor, new_value));
+      const cv::v_float32x4 og = cv::v_select(black, new_value, cv::v_min(g[j] * factor, new_value));
+      const cv::v_float32x4 orr =
+          cv::v_select(black, new_value, cv::v_min(r[j] * factor, new_value));
+      cv::v_store(grey + x + 4 * j, cv::v_muladd(orr, red, cv::v_muladd(og, green, ob * blue)));
+      rb[j] = cv::v_round(ob * full);
+      rg[j] = cv::v_round(og * full);
+      rr[j] = cv::v_round(orr * full);
+    }
+    cv::v_store_interleave(colour8 + 3 * x, to_bytes(rb), to_bytes(rg), to_bytes(rr));
+  }
+  for (; x < n; ++x) {
+    const float new_value =
+        std::clamp(intensity_row[x] * stretch.scale + stretch.shift, 0.0f, 1.0f);
+    float channel[3];
+    for (int c = 0; c < 3; ++c) {
+      channel[c] = v[x] == 0
+                       ? new_value
+                       : std::min(in[3 * x + c] * (new_value / static_cast<float>(v[x])), new_value);
+      colour8[3 * x + c] = cv::saturate_cast<uint8_t>(channel[c] * 255.0f);
+    }
+    grey[x] = channel[2] * kRed + (channel[1] * kGreen + channel[0] * kBlue);
+  }
+}
+
+void ReplaceValuePlanes(const cv::Mat& bgr, const ValueReplacement& replacement,
+                        IlluminatedPlanes* out) {
+  const cv::Mat& value = replacement.value;
+  const cv::Mat& intensity = replacement.intensity;
+  CV_Assert(bgr.type() == CV_8UC3 && value.type() == CV_8UC1 && intensity.type() == CV_32FC1);
+  CV_Assert(bgr.size() == value.size() && bgr.size() == intensity.size());
+  out->grey.create(bgr.size(), CV_32FC1);
+  out->colour8.create(bgr.size(), CV_8UC3);
+  for (int y = 0; y < bgr.rows; ++y) {
+    ReplaceValuePlanesRow(bgr.ptr<uint8_t>(y), value.ptr<uint8_t>(y), intensity.ptr<float>(y),
+                          replacement.stretch, bgr.cols, out->grey.ptr<float>(y),
+                          out->colour8.ptr<uint8_t>(y));
+  }
+}
+
 cv::Mat ApplyNone(const cv::Mat& bgr) {
   cv::Mat out;
   bgr.convertTo(out, CV_32F, 1.0 / 255.0);

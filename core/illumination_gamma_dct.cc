@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <vector>
@@ -71,19 +72,53 @@ std::vector<cv::Point> ZigZagLowFrequencies(int n_rows, int n_cols, int count) {
   return out;
 }
 
-cv::Mat GammaDctIntensity(const cv::Mat& value, const IlluminationOptions& options) {
+namespace {
+
+// The gamma-DCT intensity as a model: V^gamma of each pixel, the DC shift,
+// and the damped bands sum_g change[g](u1) c_g(u2), so a row of it can be
+// made where it is used instead of storing the whole image.
+struct GammaDctModel {
+  std::array<float, 256> gamma_table{};
+  float dc_shift = 0.0f;
+  std::vector<std::vector<float>> column_basis;  // per group, n2 values
+  std::vector<std::vector<float>> change;        // per group, n1 values
+
+  // Intensity of row y from its 8-bit values, into out[0..n2): one pass,
+  // each value V^gamma + dc_shift + the bands, added in that order.
+  void Row(int y, const uint8_t* value, int n2, float* out) const {
+    const cv::v_float32x4 shift = cv::v_setall_f32(dc_shift);
+    const int groups = static_cast<int>(change.size());
+    int x = 0;
+    for (; x <= n2 - 4; x += 4) {
+      cv::v_float32x4 v(gamma_table[value[x]], gamma_table[value[x + 1]],
+                        gamma_table[value[x + 2]], gamma_table[value[x + 3]]);
+      v = v + shift;
+      for (int g = 0; g < groups; ++g) {
+        v = cv::v_muladd(cv::v_setall_f32(change[g][y]), cv::v_load(column_basis[g].data() + x),
+                         v);
+      }
+      cv::v_store(out + x, v);
+    }
+    for (; x < n2; ++x) {
+      float v = gamma_table[value[x]] + dc_shift;
+      for (int g = 0; g < groups; ++g) v += change[g][y] * column_basis[g][x];
+      out[x] = v;
+    }
+  }
+};
+
+// One pass over the rows: V^gamma into a row buffer and, while it is in L1,
+// its plain sum (for the mean) and P[g][u1] = sum_u2 c_k2(u2) V(u1, u2) for
+// each group g (column frequency); then the coefficients and the change.
+// The constant basis (k2 = 0) needs no dot product of its own: its
+// projection is the row sum over sqrt(n2).
+GammaDctModel FitGammaDct(const cv::Mat& value, const IlluminationOptions& options) {
   CV_Assert(value.type() == CV_8UC1);
   const int n1 = value.rows;
   const int n2 = value.cols;
-  std::array<float, 256> gamma_table{};
+  GammaDctModel model;
   for (int v = 0; v < 256; ++v) {
-    gamma_table[v] = static_cast<float>(std::pow(v / 255.0, options.gdct_gamma));
-  }
-  cv::Mat out(value.size(), CV_32FC1);
-  for (int y = 0; y < n1; ++y) {
-    const uint8_t* in = value.ptr<uint8_t>(y);
-    float* o = out.ptr<float>(y);
-    for (int x = 0; x < n2; ++x) o[x] = gamma_table[in[x]];
+    model.gamma_table[v] = static_cast<float>(std::pow(v / 255.0, options.gdct_gamma));
   }
 
   // The damped frequencies, grouped by column frequency k2.
@@ -92,65 +127,107 @@ cv::Mat GammaDctIntensity(const cv::Mat& value, const IlluminationOptions& optio
   for (const cv::Point& k : low) rows_by_column[k.x].push_back(k.y);
   const int groups = static_cast<int>(rows_by_column.size());
   std::vector<int> column_frequency;
-  std::vector<std::vector<float>> column_basis;
   for (const auto& [k2, unused] : rows_by_column) {
     column_frequency.push_back(k2);
-    column_basis.push_back(DctBasis(n2, k2));
+    model.column_basis.push_back(DctBasis(n2, k2));
   }
 
-  // P[g][u1] = sum_u2 c_k2(u2) V(u1, u2) for each group g (column
-  // frequency), and the plain row sums for the mean.
   std::vector<std::vector<double>> projection(groups, std::vector<double>(n1));
+  const double constant_basis = 1.0 / std::sqrt(static_cast<double>(n2));
+  thread_local std::vector<float> row;
+  row.resize(n2);
   double sum = 0.0;
   for (int y = 0; y < n1; ++y) {
-    const float* row = out.ptr<float>(y);
-    sum += RowDot(row, nullptr, n2);
-    for (int g = 0; g < groups; ++g) projection[g][y] = RowDot(row, column_basis[g].data(), n2);
+    const uint8_t* in = value.ptr<uint8_t>(y);
+    for (int x = 0; x < n2; ++x) row[x] = model.gamma_table[in[x]];
+    const double row_sum = RowDot(row.data(), nullptr, n2);
+    sum += row_sum;
+    for (int g = 0; g < groups; ++g) {
+      projection[g][y] = column_frequency[g] == 0
+                             ? row_sum * constant_basis
+                             : RowDot(row.data(), model.column_basis[g].data(), n2);
+    }
   }
   const double mean = sum / (static_cast<double>(n1) * n2);
 
-  // G[g][u1] = sum over the group's k1 of (s - 1) A(k1, k2) c_k1(u1).
+  // change[g][u1] = sum over the group's k1 of (s - 1) A(k1, k2) c_k1(u1).
   const double damping = options.gdct_low_frequency_scale - 1.0;
-  std::vector<std::vector<float>> change(groups, std::vector<float>(n1, 0.0f));
+  model.change.assign(groups, std::vector<float>(n1, 0.0f));
   for (int g = 0; g < groups; ++g) {
     for (int k1 : rows_by_column[column_frequency[g]]) {
       const std::vector<float> c1 = DctBasis(n1, k1);
       double coefficient = 0.0;
       for (int y = 0; y < n1; ++y) coefficient += c1[y] * projection[g][y];
       const double weight = damping * coefficient;
-      for (int y = 0; y < n1; ++y) change[g][y] += static_cast<float>(weight * c1[y]);
+      for (int y = 0; y < n1; ++y) model.change[g][y] += static_cast<float>(weight * c1[y]);
     }
   }
+  // The mean becomes mean^gamma.
+  model.dc_shift = static_cast<float>(std::pow(options.gdct_mean, options.gdct_gamma) - mean);
+  return model;
+}
 
-  // Reconstruct: new DC (the mean becomes mean^gamma) plus the damped bands.
-  const float dc_shift = static_cast<float>(std::pow(options.gdct_mean, options.gdct_gamma) - mean);
-  for (int y = 0; y < n1; ++y) {
-    float* o = out.ptr<float>(y);
-    int x = 0;
-    const cv::v_float32x4 shift = cv::v_setall_f32(dc_shift);
-    for (; x <= n2 - 4; x += 4) cv::v_store(o + x, cv::v_load(o + x) + shift);
-    for (; x < n2; ++x) o[x] += dc_shift;
-    for (int g = 0; g < groups; ++g) {
-      const float weight = change[g][y];
-      const float* c = column_basis[g].data();
-      const cv::v_float32x4 vw = cv::v_setall_f32(weight);
-      x = 0;
-      for (; x <= n2 - 4; x += 4) {
-        cv::v_store(o + x, cv::v_muladd(vw, cv::v_load(c + x), cv::v_load(o + x)));
-      }
-      for (; x < n2; ++x) o[x] += weight * c[x];
-    }
+// Folds row[0..n) into the running minimum and maximum.
+void MinMaxOfRow(const float* row, int n, cv::v_float32x4& low, cv::v_float32x4& high,
+                 float& lowest, float& highest) {
+  int x = 0;
+  for (; x <= n - 4; x += 4) {
+    const cv::v_float32x4 v = cv::v_load(row + x);
+    low = cv::v_min(low, v);
+    high = cv::v_max(high, v);
+  }
+  for (; x < n; ++x) {
+    lowest = std::min(lowest, row[x]);
+    highest = std::max(highest, row[x]);
+  }
+}
+
+// The stretch of the gamma-DCT output: its minimum and maximum, from rows
+// made one at a time. A flat image keeps its (new) mean rather than
+// turning black.
+UnitStretch StretchOf(const GammaDctModel& model, const cv::Mat& value,
+                      const IlluminationOptions& options, cv::Mat* keep) {
+  thread_local std::vector<float> buffer;
+  buffer.resize(value.cols);
+  cv::v_float32x4 low = cv::v_setall_f32(std::numeric_limits<float>::max());
+  cv::v_float32x4 high = cv::v_setall_f32(std::numeric_limits<float>::lowest());
+  float lowest = std::numeric_limits<float>::max();
+  float highest = std::numeric_limits<float>::lowest();
+  for (int y = 0; y < value.rows; ++y) {
+    float* row = keep != nullptr ? keep->ptr<float>(y) : buffer.data();
+    model.Row(y, value.ptr<uint8_t>(y), value.cols, row);
+    MinMaxOfRow(row, value.cols, low, high, lowest, highest);
+  }
+  lowest = std::min(lowest, cv::v_reduce_min(low));
+  highest = std::max(highest, cv::v_reduce_max(high));
+  const float flat =
+      std::clamp(static_cast<float>(std::pow(options.gdct_mean, options.gdct_gamma)), 0.0f, 1.0f);
+  return UnitStretchFor(lowest, highest, flat);
+}
+
+}  // namespace
+
+cv::Mat GammaDctIntensity(const cv::Mat& value, const IlluminationOptions& options) {
+  const GammaDctModel model = FitGammaDct(value, options);
+  cv::Mat out(value.size(), CV_32FC1);
+  for (int y = 0; y < value.rows; ++y) {
+    model.Row(y, value.ptr<uint8_t>(y), value.cols, out.ptr<float>(y));
   }
   return out;
 }
 
+ValueReplacement GammaDctValue(const cv::Mat& bgr, const IlluminationOptions& options) {
+  ValueReplacement out;
+  out.value = ValueChannel(bgr);
+  const GammaDctModel model = FitGammaDct(out.value, options);
+  out.intensity.create(out.value.size(), CV_32FC1);
+  out.stretch = StretchOf(model, out.value, options, &out.intensity);
+  return out;
+}
+
 cv::Mat ApplyGammaDct(const cv::Mat& bgr, const IlluminationOptions& options) {
-  const cv::Mat value = ValueChannel(bgr);
-  const cv::Mat intensity = GammaDctIntensity(value, options);
-  // A flat image keeps its (new) mean rather than turning black.
-  const float flat =
-      std::clamp(static_cast<float>(std::pow(options.gdct_mean, options.gdct_gamma)), 0.0f, 1.0f);
-  return ReplaceValue(bgr, value, intensity, FitUnitStretch(intensity, flat));
+  const ValueReplacement replacement = GammaDctValue(bgr, options);
+  return ReplaceValue(bgr, replacement.value, replacement.intensity, replacement.stretch);
 }
 
 }  // namespace topos::illumination_internal

@@ -10,6 +10,7 @@
 #ifndef TOPOS_CORE_ILLUMINATION_INTERNAL_H_
 #define TOPOS_CORE_ILLUMINATION_INTERNAL_H_
 
+#include <cstdint>
 #include <vector>
 
 #include "core/illumination.h"
@@ -51,6 +52,27 @@ cv::Mat ValueChannel(const cv::Mat& bgr);
 cv::Mat ReplaceValue(const cv::Mat& bgr, const cv::Mat& value, const cv::Mat& intensity,
                      UnitStretch stretch);
 
+// What a method that changes only the HSV value (gamma DCT, adaptive gamma)
+// computes before ReplaceValue: V of the frame (CV_8UC1), the new intensity
+// (CV_32FC1) and its stretch onto [0, 1].
+struct ValueReplacement {
+  cv::Mat value;
+  cv::Mat intensity;
+  UnitStretch stretch;
+};
+
+// ReplaceValue's output reduced, pixel by pixel in one pass and without
+// the CV_32FC3 image, to the two planes the descriptor reads
+// (IlluminatedPlanes): its BGR -> grey with OpenCV's weights, and its
+// 8-bit form rounded as convertTo(CV_8U, 255) rounds. Buffers of the right
+// size in `out` are reused.
+void ReplaceValuePlanes(const cv::Mat& bgr, const ValueReplacement& replacement,
+                        IlluminatedPlanes* out);
+
+// One row (`n` pixels) of ReplaceValuePlanes.
+void ReplaceValuePlanesRow(const uint8_t* bgr, const uint8_t* value, const float* intensity,
+                           UnitStretch stretch, int n, float* grey, uint8_t* colour8);
+
 // ---- The six methods: frame (CV_8UC3 BGR) -> image ---------------------------
 
 // frame / 255, CV_32FC3.
@@ -61,8 +83,10 @@ cv::Mat ApplyNone(const cv::Mat& bgr);
 cv::Mat ApplyHistogramEqualization(const cv::Mat& bgr);
 
 // Gamma-normalised DCT on V, recombined with H and S, CV_32FC3
-// (illumination_gamma_dct.cc).
+// (illumination_gamma_dct.cc). ApplyGammaDct is
+// ReplaceValue(GammaDctValue(...)).
 cv::Mat ApplyGammaDct(const cv::Mat& bgr, const IlluminationOptions& options);
+ValueReplacement GammaDctValue(const cv::Mat& bgr, const IlluminationOptions& options);
 
 // Log-chromaticity of a narrow-band camera, CV_32FC1 (illumination_camera_model.cc).
 // Accepts CV_8UC1 too (then R = G = B and the result is 0 everywhere).
@@ -73,8 +97,10 @@ cv::Mat ApplyCameraModel(const cv::Mat& frame, const IlluminationOptions& option
 cv::Mat ApplyWiener(const cv::Mat& frame, const IlluminationOptions& options);
 
 // Adaptive gamma on V, recombined with H and S, CV_32FC3
-// (illumination_adaptive_gamma.cc).
+// (illumination_adaptive_gamma.cc). ApplyAdaptiveGamma is
+// ReplaceValue(AdaptiveGammaValue(...)).
 cv::Mat ApplyAdaptiveGamma(const cv::Mat& bgr, const IlluminationOptions& options);
+ValueReplacement AdaptiveGammaValue(const cv::Mat& bgr, const IlluminationOptions& options);
 
 // ---- Pieces exposed for tests -------------------------------------------------
 

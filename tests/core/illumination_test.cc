@@ -765,5 +765,78 @@ TEST(IlluminationAdaptiveGammaTest, BrightensDarkSurroundsAndDarkensBrightOnes) 
   EXPECT_LT(out.at<float>(15, 46), 100.0f / 255.0f);
 }
 
+// ApplyIlluminationPlanes against its plain reference, PlanesOfIlluminated
+// of ApplyIllumination: the 8-bit colour bit for bit, the grey up to float
+// rounding (the value methods apply the grey weights in another order).
+void ExpectPlanesMatchReference(const cv::Mat& frame, IlluminationMethod method,
+                                const std::string& what) {
+  auto illuminated = ApplyIllumination(frame, WithMethod(method));
+  ASSERT_TRUE(illuminated.ok()) << illuminated.status();
+  IlluminatedPlanes expected;
+  PlanesOfIlluminated(*illuminated, &expected);
+  IlluminatedPlanes actual;
+  ASSERT_TRUE(ApplyIlluminationPlanes(frame, WithMethod(method), &actual).ok());
+  ASSERT_EQ(actual.grey.type(), CV_32FC1) << what;
+  ASSERT_EQ(actual.grey.size(), frame.size()) << what;
+  EXPECT_LE(MaxAbsDiff(actual.grey, expected.grey), 1e-6) << what;
+  ASSERT_EQ(actual.colour8.empty(), expected.colour8.empty()) << what;
+  if (!expected.colour8.empty()) {
+    ASSERT_EQ(actual.colour8.type(), CV_8UC3) << what;
+    EXPECT_EQ(MaxAbsDiff(actual.colour8, expected.colour8), 0.0) << what;
+  }
+}
+
+TEST(IlluminationPlanesTest, MatchThePlainPlanesForEveryMethod) {
+  // 37 columns: the 16-pixel loops and their scalar tails.
+  for (IlluminationMethod method : kAllMethods) {
+    const std::string name(IlluminationMethodName(method));
+    ExpectPlanesMatchReference(TexturedFrame(64, 48), method, name + " textured");
+    ExpectPlanesMatchReference(TexturedFrame(37, 21, 3), method, name + " odd width");
+    cv::Mat grey;
+    cv::cvtColor(TexturedFrame(40, 30, 5), grey, cv::COLOR_BGR2GRAY);
+    ExpectPlanesMatchReference(grey, method, name + " grey");
+    cv::Mat dark = TexturedFrame(48, 32, 7) / 8;
+    dark(cv::Rect(0, 0, 20, 10)).setTo(cv::Scalar::all(0));  // black pixels have no hue
+    ExpectPlanesMatchReference(dark, method, name + " dark with black");
+    ExpectPlanesMatchReference(cv::Mat(16, 16, CV_8UC3, cv::Scalar(90, 90, 90)), method,
+                               name + " flat");
+  }
+}
+
+TEST(IlluminationPlanesTest, MatchThePlainPlanesOnGardensPoint) {
+  TOPOS_REQUIRE_GARDENS_POINT(gp);
+  for (const char* folder : {"day_right", "night_right"}) {
+    const cv::Mat frame = LoadGardensPoint(gp, folder, 30);
+    ASSERT_FALSE(frame.empty());
+    for (IlluminationMethod method : kAllMethods) {
+      ExpectPlanesMatchReference(frame, method,
+                                 std::string(folder) + " " +
+                                     std::string(IlluminationMethodName(method)));
+    }
+  }
+}
+
+TEST(IlluminationPlanesTest, ReusesBuffersAndRefusesWhatApplyIlluminationRefuses) {
+  IlluminatedPlanes planes;
+  const cv::Mat frame = TexturedFrame(64, 48);
+  ASSERT_TRUE(ApplyIlluminationPlanes(frame, WithMethod(IlluminationMethod::kGammaDct), &planes)
+                  .ok());
+  const uchar* grey = planes.grey.data;
+  const uchar* colour = planes.colour8.data;
+  ASSERT_TRUE(ApplyIlluminationPlanes(TexturedFrame(64, 48, 2),
+                                      WithMethod(IlluminationMethod::kGammaDct), &planes)
+                  .ok());
+  EXPECT_EQ(planes.grey.data, grey);
+  EXPECT_EQ(planes.colour8.data, colour);
+
+  IlluminationOptions bad = WithMethod(IlluminationMethod::kGammaDct);
+  bad.gdct_gamma = -1.0;
+  EXPECT_EQ(ApplyIlluminationPlanes(frame, bad, &planes).code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ApplyIlluminationPlanes(cv::Mat(), WithMethod(IlluminationMethod::kNone), &planes)
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace topos
