@@ -4,14 +4,20 @@
 //                  --spawn-server PATH --data-dir DIR)
 //                 [--streams 1,8,32] [--shared-map] [--frames-per-stream 200]
 //                 [--duration 30] [--worker-threads N] [--width 640 --height 480]
-//                 [--gardens-point DIR]
+//                 [--gardens-point DIR] [--robots 64 --fps 10]
 //
-// For each stream count: N Navigate streams of 640x480 JPEGs sent as fast as
-// the server accepts them (gRPC flow control), then the in-process pipeline
-// (decode + BubbleDescriptor + PlaceDetector) on --worker-threads threads
-// over as many frames. Prints a Markdown table: frames/s, latency from send
-// to FrameResult (p50/p99), server CPU over the run (utime+stime from
-// /proc/<pid>/stat) and peak RSS (VmHWM), and gRPC / in-process throughput.
+// Saturated (default): for each stream count, N Navigate streams of 640x480
+// JPEGs sent as fast as the server accepts them (gRPC flow control), then
+// the in-process pipeline (decode + BubbleDescriptor + PlaceDetector) on
+// --worker-threads threads over as many frames. Prints a Markdown table:
+// frames/s, latency from send to FrameResult (p50/p99), server CPU over the
+// run (utime+stime from /proc/<pid>/stat) and peak RSS (VmHWM), and gRPC /
+// in-process throughput.
+//
+// Paced (--fps F > 0; --robots is --streams by another name): each robot
+// sends F frames/s, spread over the frame period, and latency runs from a
+// frame's due time to its FrameResult (bench/lib/load_generator.h). The
+// table gives p50/p99/max latency, late frames, and server CPU per frame.
 // Loopback only; every run is bounded by --frames-per-stream and --duration.
 #include <unistd.h>
 
@@ -39,7 +45,7 @@ constexpr char kUsage[] =
     "                      --spawn-server PATH --data-dir DIR)\n"
     "                     [--streams 1,8,32] [--shared-map] [--frames-per-stream 200]\n"
     "                     [--duration 30] [--worker-threads N] [--width 640 --height 480]\n"
-    "                     [--gardens-point DIR]\n";
+    "                     [--gardens-point DIR] [--robots 64 --fps 10]\n";
 
 struct Flags {
   std::string server;
@@ -53,6 +59,7 @@ struct Flags {
   int worker_threads = 0;  // 0: hardware concurrency, as the server
   int width = 640;
   int height = 480;
+  double fps = 0.0;  // > 0: paced mode
   std::string gardens_point = TOPOS_DATA_DIR "/GardensPointWalking";
 };
 
@@ -77,7 +84,11 @@ absl::Status ParseFlags(int argc, char** argv, Flags* flags) {
       flags->spawn_server = value;
     } else if (flag == "--data-dir") {
       flags->data_dir = value;
-    } else if (flag == "--streams") {
+    } else if (flag == "--fps") {
+      if (!absl::SimpleAtod(value, &flags->fps) || !(flags->fps > 0.0) || flags->fps > 1000.0) {
+        return bad();
+      }
+    } else if (flag == "--streams" || flag == "--robots") {
       flags->streams.clear();
       for (absl::string_view part : absl::StrSplit(value, ',')) {
         int n = 0;
@@ -152,14 +163,25 @@ int Run(const Flags& flags) {
     pid = spawned->pid();
   }
 
-  std::printf("frames: %s; server %s (pid %s), %d worker threads, %s\n\n", source.c_str(),
+  const bool paced = flags.fps > 0.0;
+  std::printf("frames: %s; server %s (pid %s), %d worker threads, %s, %s\n\n", source.c_str(),
               target.c_str(), pid > 0 ? std::to_string(pid).c_str() : "unknown",
               flags.worker_threads,
-              flags.shared_map ? "one map shared by all streams" : "one map per stream");
-  std::printf(
-      "| streams | frames | gRPC frames/s | p50 ms | p99 ms | server CPU s | server CPU %% | "
-      "server peak RSS MiB | in-process frames/s | gRPC / in-process |\n"
-      "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+              flags.shared_map ? "one map shared by all streams" : "one map per stream",
+              paced ? absl::StrCat("paced at ", Format(flags.fps, 1), " frames/s per robot").c_str()
+                    : "saturated (as fast as the server accepts)");
+  if (paced) {
+    std::printf(
+        "| robots | fps each | offered frames/s | frames | achieved frames/s | p50 ms | p99 ms | "
+        "max ms | late frames | server CPU s | server CPU %% | server CPU ms/frame | "
+        "server peak RSS MiB |\n"
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  } else {
+    std::printf(
+        "| streams | frames | gRPC frames/s | p50 ms | p99 ms | server CPU s | server CPU %% | "
+        "server peak RSS MiB | in-process frames/s | gRPC / in-process |\n"
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  }
   std::fflush(stdout);
 
   int exit_code = 0;
@@ -173,6 +195,7 @@ int Run(const Flags& flags) {
     options.shared_map = flags.shared_map;
     options.frames_per_stream = flags.frames_per_stream;
     options.duration_s = flags.duration_s;
+    options.fps = flags.fps;
     options.map_prefix = absl::StrCat(run_tag, "-s", streams);
 
     absl::StatusOr<topos::bench::ProcessUsage> before =
@@ -187,29 +210,40 @@ int Run(const Flags& flags) {
     absl::StatusOr<topos::bench::ProcessUsage> after =
         pid > 0 ? topos::bench::ReadProcessUsage(pid)
                 : absl::StatusOr<topos::bench::ProcessUsage>(absl::NotFoundError("no pid"));
-
-    absl::StatusOr<topos::bench::PipelineResult> pipeline = topos::bench::RunInProcessPipeline(
-        *jpegs, flags.worker_threads, streams, flags.frames_per_stream, flags.duration_s);
-    if (!pipeline.ok()) {
-      std::fprintf(stderr, "topos-loadgen: in-process pipeline: %s\n",
-                   std::string(pipeline.status().message()).c_str());
-      return 1;
-    }
-    std::string cpu_s = "n/a", cpu_pct = "n/a", rss = "n/a";
+    std::string cpu_s = "n/a", cpu_pct = "n/a", cpu_per_frame = "n/a", rss = "n/a";
     if (before.ok() && after.ok()) {
       const double cpu = after->cpu_s - before->cpu_s;
       cpu_s = Format(cpu, 1);
       cpu_pct = Format(100.0 * cpu / load->wall_s, 0);
+      if (load->frame_results > 0) cpu_per_frame = Format(1000.0 * cpu / load->frame_results, 2);
       rss = Format(after->peak_rss_kb / 1024.0, 0);
     }
-    std::printf(
-        "| %d | %lld | %s | %s | %s | %s | %s | %s | %s | %s |\n", streams,
-        static_cast<long long>(load->frame_results), Format(load->frames_per_s, 1).c_str(),
-        Format(load->latency_p50_ms, 1).c_str(), Format(load->latency_p99_ms, 1).c_str(),
-        cpu_s.c_str(), cpu_pct.c_str(), rss.c_str(), Format(pipeline->frames_per_s, 1).c_str(),
-        pipeline->frames_per_s > 0
-            ? (Format(100.0 * load->frames_per_s / pipeline->frames_per_s, 0) + " %").c_str()
-            : "n/a");
+
+    if (paced) {
+      std::printf("| %d | %s | %s | %lld | %s | %s | %s | %s | %lld | %s | %s | %s | %s |\n",
+                  streams, Format(flags.fps, 1).c_str(), Format(streams * flags.fps, 0).c_str(),
+                  static_cast<long long>(load->frame_results),
+                  Format(load->frames_per_s, 1).c_str(), Format(load->latency_p50_ms, 1).c_str(),
+                  Format(load->latency_p99_ms, 1).c_str(), Format(load->latency_max_ms, 1).c_str(),
+                  static_cast<long long>(load->late_frames), cpu_s.c_str(), cpu_pct.c_str(),
+                  cpu_per_frame.c_str(), rss.c_str());
+    } else {
+      absl::StatusOr<topos::bench::PipelineResult> pipeline = topos::bench::RunInProcessPipeline(
+          *jpegs, flags.worker_threads, streams, flags.frames_per_stream, flags.duration_s);
+      if (!pipeline.ok()) {
+        std::fprintf(stderr, "topos-loadgen: in-process pipeline: %s\n",
+                     std::string(pipeline.status().message()).c_str());
+        return 1;
+      }
+      std::printf(
+          "| %d | %lld | %s | %s | %s | %s | %s | %s | %s | %s |\n", streams,
+          static_cast<long long>(load->frame_results), Format(load->frames_per_s, 1).c_str(),
+          Format(load->latency_p50_ms, 1).c_str(), Format(load->latency_p99_ms, 1).c_str(),
+          cpu_s.c_str(), cpu_pct.c_str(), rss.c_str(), Format(pipeline->frames_per_s, 1).c_str(),
+          pipeline->frames_per_s > 0
+              ? (Format(100.0 * load->frames_per_s / pipeline->frames_per_s, 0) + " %").c_str()
+              : "n/a");
+    }
     std::fflush(stdout);
     if (load->frame_results != load->frames_sent || load->frame_errors > 0 ||
         load->failed_streams > 0) {

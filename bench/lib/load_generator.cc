@@ -49,6 +49,7 @@ struct StreamOutcome {
   int64_t sent = 0;
   int64_t results = 0;
   int64_t errors = 0;
+  int64_t late = 0;
   std::vector<double> latencies_ms;
   grpc::Status status;
 };
@@ -69,7 +70,7 @@ absl::StatusOr<topos::v1::Map> CreateMap(topos::v1::Topos::Stub* stub, const std
 
 void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs,
                const std::string& map_name, int index, int width, int height,
-               Clock::time_point stop_sending, StreamOutcome* out) {
+               Clock::time_point start, Clock::time_point stop_sending, StreamOutcome* out) {
   auto channel = grpc::CreateCustomChannel(options.target, grpc::InsecureChannelCredentials(), [&] {
     grpc::ChannelArguments args;
     // One connection per robot, as
@@ -118,11 +119,27 @@ void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs
   topos::v1::Frame* frame = request.mutable_frame();
   frame->mutable_encoded_image()->set_width(width);
   frame->mutable_encoded_image()->set_height(height);
+  // Paced: frame i is due at start + phase + (i - 1) * period.
+  const bool paced = options.fps > 0.0;
+  const std::chrono::nanoseconds period(
+      paced ? static_cast<int64_t>(1e9 / options.fps) : int64_t{0});
+  const Clock::time_point first_due = start + period * index / options.streams;
   for (int i = 1; writable && i <= n && Clock::now() < stop_sending; ++i) {
     frame->set_sequence_number(i);
     // Streams start at different frames so a shared map sees different views.
     frame->mutable_encoded_image()->set_data(jpegs[(i - 1 + index * 7) % jpegs.size()]);
-    send_ns[i].store(NowNs(), std::memory_order_release);
+    if (paced) {
+      const Clock::time_point due = first_due + period * (i - 1);
+      if (due >= stop_sending) break;
+      std::this_thread::sleep_until(due);
+      const Clock::time_point now = Clock::now();
+      if (now - due > period) ++out->late;
+      send_ns[i].store(
+          std::chrono::duration_cast<std::chrono::nanoseconds>(due.time_since_epoch()).count(),
+          std::memory_order_release);
+    } else {
+      send_ns[i].store(NowNs(), std::memory_order_release);
+    }
     writable = stream->Write(request);
     if (writable) ++out->sent;
   }
@@ -148,6 +165,10 @@ absl::Status LoadOptions::Validate() const {
   if (!(duration_s > 0.0) || duration_s > 3600.0) {
     return absl::InvalidArgumentError(
         absl::StrCat("duration_s is ", duration_s, "; (0, 3600] allowed"));
+  }
+  if (!(fps >= 0.0) || fps > 1000.0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("fps is ", fps, "; 0 (as fast as accepted) or up to 1000 allowed"));
   }
   if (map_prefix.empty()) return absl::InvalidArgumentError("map_prefix is empty");
   return absl::OkStatus();
@@ -185,7 +206,7 @@ absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
       start + std::chrono::milliseconds(static_cast<int64_t>(options.duration_s * 1000.0));
   for (int i = 0; i < options.streams; ++i) {
     threads.emplace_back(RunStream, std::cref(options), std::cref(jpegs), map_names[i], i,
-                         probe.cols, probe.rows, stop_sending, &outcomes[i]);
+                         probe.cols, probe.rows, start, stop_sending, &outcomes[i]);
   }
   for (std::thread& t : threads) t.join();
   LoadResult result;
@@ -196,6 +217,7 @@ absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
     result.frames_sent += o.sent;
     result.frame_results += o.results;
     result.frame_errors += o.errors;
+    result.late_frames += o.late;
     latencies.insert(latencies.end(), o.latencies_ms.begin(), o.latencies_ms.end());
     if (!o.status.ok()) {
       if (result.failed_streams++ == 0) {
@@ -207,6 +229,7 @@ absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
   result.frames_per_s = result.wall_s > 0 ? result.frame_results / result.wall_s : 0.0;
   result.latency_p50_ms = Percentile(&latencies, 0.50);
   result.latency_p99_ms = Percentile(&latencies, 0.99);
+  result.latency_max_ms = Percentile(&latencies, 1.0);
   return result;
 }
 

@@ -5,10 +5,19 @@
 //
 // Each stream is one robot: its own gRPC channel, one writer thread (the
 // sync API's Write blocks on HTTP/2 flow control, which is the server's
-// back-pressure) and one reader thread. Latency is the time from handing a
-// frame to Write() to reading its FrameResult. Every run is bounded in count
-// (frames_per_stream) and in time (duration_s, plus a hard RPC deadline), so
-// it stops by itself.
+// back-pressure) and one reader thread. Two modes:
+//   - saturated (fps == 0): frames are written as fast as the server takes
+//     them; latency is the time from handing a frame to Write() to reading
+//     its FrameResult, so it is mostly queueing (frames in flight /
+//     throughput), a throughput test rather than a service time;
+//   - paced (fps > 0): each robot is a camera at `fps` frames/s, frame i due
+//     at start + phase + (i - 1) / fps (phases spread the robots evenly over
+//     one frame period). Latency runs from the frame's due time, not from
+//     the Write call, so a server that falls behind is charged for the
+//     waiting it causes (no coordinated omission); frames whose Write began
+//     more than one period late are counted as late.
+// Every run is bounded in count (frames_per_stream) and in time (duration_s,
+// plus a hard RPC deadline), so it stops by itself.
 //
 // Thread-safety: the free functions are reentrant; they own every thread
 // they start and join it before returning.
@@ -31,6 +40,8 @@ struct LoadOptions {
   bool shared_map = false;
   int frames_per_stream = 200;
   double duration_s = 30.0;
+  // Frames per second per stream; 0 sends as fast as the server accepts.
+  double fps = 0.0;
   // Map ids are <map_prefix>-<i> (or <map_prefix>-shared); they must not
   // exist yet on the server.
   std::string map_prefix = "load";
@@ -50,6 +61,10 @@ struct LoadResult {
   double frames_per_s = 0.0;  // frame_results / wall_s
   double latency_p50_ms = 0.0;
   double latency_p99_ms = 0.0;
+  double latency_max_ms = 0.0;
+  // Paced mode: frames whose Write began more than one period after they
+  // were due (the robot's camera would have dropped or queued them).
+  int64_t late_frames = 0;
 };
 
 // Runs the streams against options.target; `jpegs` are cycled per stream.

@@ -70,6 +70,35 @@ TEST_F(LoadgenTest, EveryFrameOfTwoStreamsGetsAResult) {
   EXPECT_GE(after->peak_rss_kb, after->rss_kb);
 }
 
+TEST_F(LoadgenTest, PacedStreamsSendAtTheirRateAndEveryFrameGetsAResult) {
+  ScratchDir dir;
+  auto server =
+      SpawnedServer::Start(ServerBinaryPath(), dir.path().string(), {"--worker-threads", "2"});
+  ASSERT_TRUE(server.ok()) << server.status();
+  const std::vector<std::string> jpegs = SmallFrames();
+  ASSERT_FALSE(jpegs.empty());
+  LoadOptions options;
+  options.target = (*server)->target();
+  options.streams = 3;
+  options.frames_per_stream = 8;
+  options.duration_s = 60;
+  options.fps = 20.0;
+  options.map_prefix = "paced";
+  absl::StatusOr<LoadResult> result = RunLoad(options, jpegs);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->failed_streams, 0) << result->first_failure;
+  EXPECT_EQ(result->frames_sent, 24);
+  EXPECT_EQ(result->frame_results, 24);
+  EXPECT_EQ(result->frame_errors, 0);
+  // Pacing, not speed: the last robot's last frame is not due before
+  // (2/3 + 7) periods of 50 ms have passed.
+  EXPECT_GE(result->wall_s, (7.0 + 2.0 / 3.0) / 20.0);
+  EXPECT_GT(result->latency_p50_ms, 0.0);
+  EXPECT_GE(result->latency_p99_ms, result->latency_p50_ms);
+  EXPECT_GE(result->latency_max_ms, result->latency_p99_ms);
+  EXPECT_LE(result->late_frames, result->frames_sent);
+}
+
 TEST_F(LoadgenTest, ExistingMapIsAClearError) {
   ScratchDir dir;
   auto server = SpawnedServer::Start(ServerBinaryPath(), dir.path().string(), {});
@@ -96,6 +125,12 @@ TEST(LoadOptionsTest, RejectsNonLoopbackAndUnboundedRuns) {
   options.frames_per_stream = 10;
   options.duration_s = 0;
   EXPECT_NE(options.Validate().message().find("duration_s"), std::string::npos);
+  options.duration_s = 10;
+  options.fps = -1.0;
+  EXPECT_NE(options.Validate().message().find("fps"), std::string::npos);
+  options.fps = 10.0;
+  EXPECT_TRUE(options.Validate().ok());
+  options.duration_s = 0;
   EXPECT_FALSE(RunLoad(options, {"x"}).ok());
 }
 
