@@ -17,6 +17,7 @@
 
 #include "Eigen/Core"
 #include "absl/strings/str_cat.h"
+#include "core/shifted_correlation.h"
 #include "base/status_macros.h"
 
 namespace topos {
@@ -179,6 +180,33 @@ absl::Status PlaceMemoryOptions::Validate() const {
   if (max_training_vectors > 4096) {
     return absl::InvalidArgumentError("max_training_vectors must be <= 4096");
   }
+  if (rule != RecognitionRule::kTreeWalk && rule != RecognitionRule::kBestPlace) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("rule ", static_cast<int>(rule), " is not a recognition rule"));
+  }
+  if (!(std::isfinite(recognition_margin) && recognition_margin >= 0.0)) {
+    return absl::InvalidArgumentError("recognition_margin must be finite and >= 0");
+  }
+  if (!(std::isfinite(sequence_margin) && sequence_margin >= 0.0 &&
+        sequence_margin <= recognition_margin)) {
+    return absl::InvalidArgumentError(
+        "sequence_margin must be finite, >= 0 and <= recognition_margin");
+  }
+  if (sequence_hops < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sequence_hops must be >= 1, got ", sequence_hops));
+  }
+  if (view_column_length < 0 || max_column_shift < 0) {
+    return absl::InvalidArgumentError("view_column_length and max_column_shift must be >= 0");
+  }
+  if (max_column_shift > 0 &&
+      (view_column_length == 0 || descriptor_length % view_column_length != 0 ||
+       descriptor_length / view_column_length <= max_column_shift)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_column_shift ", max_column_shift, " needs view_column_length dividing ",
+        "descriptor_length into more columns; got view_column_length ", view_column_length,
+        " for descriptor_length ", descriptor_length));
+  }
   return absl::OkStatus();
 }
 
@@ -335,14 +363,26 @@ double PlaceMemory::AcceptedFraction(const FrameSvm& model, const Query& query,
   return AcceptedFractions(values, {0}, {static_cast<int>(sub.members.size())})[0];
 }
 
+double PlaceMemory::ViewCorrelation(const Query& query, int query_subplace,
+                                    std::span<const float> mean, std::span<const double> z) const {
+  if (options_.max_column_shift > 0) {
+    return ShiftedCorrelation(query.subs[query_subplace].mean, mean, options_.view_column_length,
+                              options_.max_column_shift);
+  }
+  return CorrelationOfStandardized(query.subs[query_subplace].z, z);
+}
+
 double PlaceMemory::SubplaceScore(const Query& query, int query_subplace,
-                                  const std::vector<double>& z, const FrameSvm& model) const {
-  return CorrelationOfStandardized(query.subs[query_subplace].z, z) +
+                                  std::span<const float> mean, const std::vector<double>& z,
+                                  const FrameSvm& model) const {
+  return ViewCorrelation(query, query_subplace, mean, z) +
          AcceptedFraction(model, query, query_subplace);
 }
 
 double PlaceMemory::NodeScore(const Query& query, TreeNode node) const {
-  const std::vector<double> z = StandardizeForCorrelation(NodeMean(node));
+  const std::span<const float> mean = NodeMean(node);
+  const std::vector<double> z =
+      options_.max_column_shift > 0 ? std::vector<double>() : StandardizeForCorrelation(mean);
   const FrameSvm& model = node.is_leaf ? places_[node.index].model : nodes_[node.index].model;
   std::vector<double> eta(query.subs.size(), 0.0);
   if (!model.support.empty()) {
@@ -361,7 +401,7 @@ double PlaceMemory::NodeScore(const Query& query, TreeNode node) const {
   }
   double g = 0.0;
   for (size_t j = 0; j < query.subs.size(); ++j) {
-    g += query.subs[j].weight * (CorrelationOfStandardized(query.subs[j].z, z) + eta[j]);
+    g += query.subs[j].weight * (ViewCorrelation(query, static_cast<int>(j), mean, z) + eta[j]);
   }
   return g;
 }
@@ -374,8 +414,8 @@ void PlaceMemory::FinishAtLeaf(const Query& query, int leaf, Recognition* out) c
     const std::vector<double> z = StandardizeForCorrelation(p.subplaces[l].mean);
     double f = 0.0;
     for (size_t j = 0; j < query.subs.size(); ++j) {
-      f +=
-          query.subs[j].weight * SubplaceScore(query, static_cast<int>(j), z, p.subplaces[l].model);
+      f += query.subs[j].weight * SubplaceScore(query, static_cast<int>(j), p.subplaces[l].mean, z,
+                                                p.subplaces[l].model);
     }
     if (f > best_score) {
       best_score = f;
@@ -413,22 +453,28 @@ Recognition PlaceMemory::WalkFromRoot(const Query& query) const {
   return out;
 }
 
-Recognition PlaceMemory::SearchCandidates(const Query& query) const {
-  Recognition out;
-  out.used_candidate_search = true;
+std::vector<int> PlaceMemory::CandidateLeaves(const Query& query) const {
   std::vector<std::vector<double>> zs;
   std::vector<double> weights;
   for (const Query::Sub& s : query.subs) {
     zs.push_back(s.z);
     weights.push_back(s.weight);
   }
-  std::vector<int> candidates = index_.Nearest(zs, weights, options_.candidate_count);
+  return index_.Nearest(zs, weights, options_.candidate_count);
+}
+
+Recognition PlaceMemory::SearchCandidates(const Query& query) const {
+  Recognition out;
+  out.used_candidate_search = true;
+  std::vector<int> candidates = CandidateLeaves(query);
   // Exact re-ranking by Σ_j w_j ρ.
   std::vector<std::pair<double, int>> ranked;
   for (int leaf : candidates) {
     const std::vector<double> z = StandardizeForCorrelation(places_[leaf].mean);
     double r = 0.0;
-    for (const Query::Sub& s : query.subs) r += s.weight * CorrelationOfStandardized(s.z, z);
+    for (size_t j = 0; j < query.subs.size(); ++j) {
+      r += query.subs[j].weight * ViewCorrelation(query, static_cast<int>(j), places_[leaf].mean, z);
+    }
     ranked.push_back({r, leaf});
   }
   std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) {
@@ -488,15 +534,26 @@ Recognition PlaceMemory::SearchCandidates(const Query& query) const {
   return out;
 }
 
-Recognition PlaceMemory::RecognizeQuery(const Query& query) const {
+Recognition PlaceMemory::RecognizeQuery(const Query& query, const ObserveContext& context) const {
   if (size() == 0 || size() < options_.min_places_for_recognition) return Recognition{};
+  if (options_.rule == RecognitionRule::kBestPlace) return BestPlace(query, context);
   if (size() <= options_.exact_walk_max_places) return WalkFromRoot(query);
   return SearchCandidates(query);
 }
 
-absl::StatusOr<Recognition> PlaceMemory::Recognize(const DetectedPlace& place) const {
+absl::Status PlaceMemory::CheckContext(const ObserveContext& context) const {
+  if (context.previous_place_id != 0 && place(context.previous_place_id) == nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "previous_place_id ", context.previous_place_id, " is not a learned place"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Recognition> PlaceMemory::Recognize(const DetectedPlace& place,
+                                                   const ObserveContext& context) const {
+  TOPOS_RETURN_IF_ERROR(CheckContext(context));
   TOPOS_ASSIGN_OR_RETURN(Query query, PrepareQuery(place));
-  return RecognizeQuery(query);
+  return RecognizeQuery(query, context);
 }
 
 // ---- Learning ------------------------------------------------------------------
@@ -716,7 +773,8 @@ Decision PlaceMemory::MergeQuery(int leaf, const Query& query, std::string_view 
     double best = options_.recognition_threshold;
     for (int l = 0; l < learned_subplaces; ++l) {
       const double s =
-          SubplaceScore(query, static_cast<int>(j), learned_z[l], p.subplaces[l].model);
+          SubplaceScore(query, static_cast<int>(j), p.subplaces[l].mean, learned_z[l],
+                        p.subplaces[l].model);
       if (s > best) {
         best = s;
         target[j] = l;
@@ -757,9 +815,13 @@ Decision PlaceMemory::MergeQuery(int leaf, const Query& query, std::string_view 
   return decision;
 }
 
-absl::StatusOr<Decision> PlaceMemory::Learn(const DetectedPlace& place, std::string_view robot_id) {
+absl::StatusOr<Decision> PlaceMemory::Learn(const DetectedPlace& place, std::string_view robot_id,
+                                            const ObserveContext& context) {
+  TOPOS_RETURN_IF_ERROR(CheckContext(context));
   TOPOS_ASSIGN_OR_RETURN(Query query, PrepareQuery(place));
-  return LearnQuery(query, robot_id);
+  Decision decision = LearnQuery(query, robot_id);
+  Link(context.previous_place_id, decision.place_id, &decision.changed_places);
+  return decision;
 }
 
 absl::StatusOr<Decision> PlaceMemory::Merge(uint64_t place_id, const DetectedPlace& place,
@@ -771,16 +833,18 @@ absl::StatusOr<Decision> PlaceMemory::Merge(uint64_t place_id, const DetectedPla
   return MergeQuery(static_cast<int>(place_id - 1), query, robot_id);
 }
 
-absl::StatusOr<Decision> PlaceMemory::Observe(const DetectedPlace& place,
-                                              std::string_view robot_id) {
+absl::StatusOr<Decision> PlaceMemory::Observe(const DetectedPlace& place, std::string_view robot_id,
+                                              const ObserveContext& context) {
+  TOPOS_RETURN_IF_ERROR(CheckContext(context));
   TOPOS_ASSIGN_OR_RETURN(Query query, PrepareQuery(place));
-  Recognition recognition = RecognizeQuery(query);
+  Recognition recognition = RecognizeQuery(query, context);
   Decision decision = recognition.recognized
                           ? MergeQuery(static_cast<int>(recognition.place_id - 1), query, robot_id)
                           : LearnQuery(query, robot_id);
   if (recognition.recognized) decision.subplace = recognition.subplace;
   decision.score = recognition.score;
   decision.recognition = std::move(recognition);
+  Link(context.previous_place_id, decision.place_id, &decision.changed_places);
   return decision;
 }
 
@@ -846,6 +910,7 @@ size_t PlaceMemory::MemoryBytes() const {
                svm_bytes(s.model);
     }
     for (const std::string& s : p.robot_ids) bytes += sizeof(s) + s.capacity();
+    bytes += p.neighbours.capacity() * sizeof(uint64_t);
   }
   for (const auto& s : leaf_samples_) bytes += sizeof(s) + s.capacity() * sizeof(FrameRef);
   for (const InternalNode& n : nodes_) {

@@ -7,13 +7,51 @@
 // node changes, never at query time. Internal nodes also keep their mean,
 // weighted by member frame count and refreshed whenever a place grows.
 //
-// Recognition of a detected place D with subplaces D_j (weights
+// Two recognition rules (PlaceMemoryOptions::rule):
+//
+// kTreeWalk, the thesis (§3.5). Recognition of a detected place D with subplaces D_j (weights
 // w_j = |D_j| / Σ|D_j|) walks down from the root: at each level it picks the
 // child N' maximising g_N'(D) = Σ_j w_j (ρ(Ī_j, Ī_N') + η_N'(D_j)) (ρ the
 // Pearson correlation over the 600 values, η the fraction of D_j's frames the
 // node's SVM accepts, ties to the first child) and stops with "new place" when
 // g <= τ_r. At a leaf, the learned subplace l maximising
 // f_l(D) = Σ_j w_j (ρ(Ī_j, Ī_l) + η_l(D_j)) is reported with f as the score.
+//
+// kBestPlace, the map defaults' precision-first rule (a Topos extension):
+// every learned place — for memories beyond exact_walk_max_places, the
+// candidate index's candidate_count candidates — is scored with the walk's
+// own g_leaf(D), and D is recognised as the best place b only when
+//   1. g_b > τ_r, and
+//   2. g_b − g_c >= recognition_margin, c the runner-up, except that
+//      sequence_margin replaces recognition_margin when b is within
+//      sequence_hops topological links (below) of the place the robot was in
+//      just before D
+//      (ObserveContext::previous_place_id): a recognition that continues the
+//      robot's path through the map needs less evidence than a jump;
+//   3. b is not the previous place itself: the detector has just cut the
+//      stream between the two, so recognising D as that place would merge
+//      two places the detector separated.
+// Why: a false recognition merges two different places of a shared map for
+// good, a missed one only learns a duplicate. The tree walk commits to a
+// branch on the mean of many places, so one wrong turn near the root makes
+// a near-miss recognise nothing (or the wrong leaf), and it has no notion of
+// how far the winner stands above the others. Aliased places (the corridors
+// of one building) score alike, and only the margin tells them from a true
+// revisit (EVALUATION.md, "Decisions").
+//
+// Topological neighbours: when a place is learned or recognised right after
+// the robot was in place p (ObserveContext), the two places are linked both
+// ways (LearnedPlace::neighbours; persisted). Links never change a score;
+// they only relax the margin of rule 2 along the robot's path.
+//
+// Shift-tolerant ρ: with view_column_length > 0 and max_column_shift > 0 every
+// ρ above (walk, leaf, subplace, merge) is core/shifted_correlation.h's ρ_S,
+// the correlation maximised over sideways displacements of the place view by
+// up to max_column_shift columns (a robot a metre to the side of the one that
+// learned the place). The candidate index still proposes by rigid ρ.
+//
+// Merges are irreversible: a recognised place's frames join the learned
+// place's and no operation splits them again.
 //
 // Feature scaling for the SVMs: one per-map affine map x' = (x - lo)/(hi - lo)
 // with lo/hi the smallest/largest descriptor value of the first learned place,
@@ -71,9 +109,31 @@
 
 namespace topos {
 
+// How a detected place is matched against the learned ones (header comment).
+enum class RecognitionRule {
+  kTreeWalk = 0,   // the thesis's root-to-leaf walk
+  kBestPlace = 1,  // the best-scoring place, if it wins by a margin
+};
+
 struct PlaceMemoryOptions {
   // τ_r: recognise only while g > τ_r (thesis Table 2.3).
   double recognition_threshold = 1.8;
+  RecognitionRule rule = RecognitionRule::kTreeWalk;
+  // kBestPlace: how far the best place's g must stand above the runner-up's,
+  // and the same when the best place neighbours the previous place. Finite,
+  // >= 0; sequence_margin <= recognition_margin.
+  double recognition_margin = 0.0;
+  double sequence_margin = 0.0;
+  // kBestPlace: "neighbour" in rule 2 means within this many links (>= 1):
+  // a revisit place may span two learned places, so the next one is two
+  // links on, and a missed place adds a link.
+  int sequence_hops = 1;
+  // Shift-tolerant ρ (core/shifted_correlation.h): values per column of the
+  // place view and the largest shift in columns. 0 / 0 = the thesis's rigid
+  // ρ. view_column_length must divide descriptor_length into more than
+  // max_column_shift columns.
+  int view_column_length = 0;
+  int max_column_shift = 0;
   // SVM parameters: ν = 0.1 (the original's 0.9 cannot reach τ_r, see
   // OneClassSvmParams), γ = 1 on the scaled features.
   OneClassSvmParams svm;
@@ -126,6 +186,9 @@ struct LearnedPlace {
   std::vector<LearnedSubplace> subplaces;
   FrameSvm model;
   std::vector<std::string> robot_ids;  // contributing robots, first-contribution order
+  // Ids of the places a robot went to or came from directly (both ways,
+  // ascending, never the place itself).
+  std::vector<uint64_t> neighbours;
 
   int frame_count() const { return static_cast<int>(frame_ids.size()); }
 };
@@ -148,10 +211,24 @@ struct Recognition {
   uint64_t place_id = 0;  // 0 unless recognised
   int subplace = -1;      // s*, index into the place's subplaces
   double score = 0.0;     // f_{s*}(D) if recognised, else the last g evaluated
+  // kBestPlace: the best place (recognised or not) with its g, and the
+  // runner-up's g (-inf with fewer than two candidates); 0 / 0 otherwise.
+  uint64_t best_place_id = 0;
+  double best_score = 0.0;
+  double runner_up_score = 0.0;
   // Top-down chosen nodes with their g (the last one failed τ_r if not
   // recognised). For large memories: the confirmed levels of the winner.
   std::vector<RecognitionStep> path;
   bool used_candidate_search = false;
+};
+
+// What the caller knows about the robot's path (kBestPlace rules 2-3, and
+// the topological links).
+struct ObserveContext {
+  // The place the same robot stream was in just before this one (learned or
+  // recognised), 0 for none (a new stream, or after a gap). An unknown id is
+  // INVALID_ARGUMENT.
+  uint64_t previous_place_id = 0;
 };
 
 enum class DecisionKind { kLearned, kRecognized };
@@ -172,16 +249,22 @@ class PlaceMemory {
  public:
   static absl::StatusOr<PlaceMemory> Create(const PlaceMemoryOptions& options);
 
-  // Query only; nothing changes. INVALID_ARGUMENT for a bad DetectedPlace.
-  // Not recognised while size() < min_places_for_recognition.
-  absl::StatusOr<Recognition> Recognize(const DetectedPlace& place) const;
+  // Query only; nothing changes. INVALID_ARGUMENT for a bad DetectedPlace
+  // or context. Not recognised while size() < min_places_for_recognition.
+  absl::StatusOr<Recognition> Recognize(const DetectedPlace& place,
+                                        const ObserveContext& context = {}) const;
 
   // Recognise-or-learn and apply (learn only while size() <
-  // min_places_for_recognition). On error the memory is unchanged.
-  absl::StatusOr<Decision> Observe(const DetectedPlace& place, std::string_view robot_id);
+  // min_places_for_recognition), then link the decided place with
+  // context.previous_place_id. A recognition merges `place` into the learned
+  // place for good. On error the memory is unchanged.
+  absl::StatusOr<Decision> Observe(const DetectedPlace& place, std::string_view robot_id,
+                                   const ObserveContext& context = {});
 
-  // Learns `place` as a new place (id = next id, from 1).
-  absl::StatusOr<Decision> Learn(const DetectedPlace& place, std::string_view robot_id);
+  // Learns `place` as a new place (id = next id, from 1), linked with
+  // context.previous_place_id.
+  absl::StatusOr<Decision> Learn(const DetectedPlace& place, std::string_view robot_id,
+                                 const ObserveContext& context = {});
 
   // Merges `place` into learned place `place_id`: each query subplace joins
   // its best learned subplace (by ρ + η) if that exceeds τ_r, else becomes a
@@ -229,13 +312,27 @@ class PlaceMemory {
                                          std::span<const int> frames);
 
   absl::StatusOr<Query> PrepareQuery(const DetectedPlace& place) const;
-  Recognition RecognizeQuery(const Query& query) const;
+  absl::Status CheckContext(const ObserveContext& context) const;
+  Recognition RecognizeQuery(const Query& query, const ObserveContext& context) const;
   Recognition WalkFromRoot(const Query& query) const;
   Recognition SearchCandidates(const Query& query) const;
+  // The candidate index's candidate_count leaves for `query`.
+  std::vector<int> CandidateLeaves(const Query& query) const;
+  // kBestPlace (place_memory_best_place.cc).
+  Recognition BestPlace(const Query& query, const ObserveContext& context) const;
+  // Links places a and b (ids; no-op when equal, 0 or already linked);
+  // appends the ids whose records changed to `changed`.
+  void Link(uint64_t a, uint64_t b, std::vector<uint64_t>* changed);
+  // Whether place `to` is at most `hops` links from place `from` (ids).
+  bool WithinLinks(uint64_t from, uint64_t to, int hops) const;
+  // ρ of a query subplace with a node mean whose standardised form is z
+  // (core/shifted_correlation.h's ρ_S when the options ask for shifts).
+  double ViewCorrelation(const Query& query, int query_subplace, std::span<const float> mean,
+                         std::span<const double> z) const;
   // g_node(D), f_l(D) and their pieces.
   double NodeScore(const Query& query, TreeNode node) const;
-  double SubplaceScore(const Query& query, int query_subplace, const std::vector<double>& z,
-                       const FrameSvm& model) const;
+  double SubplaceScore(const Query& query, int query_subplace, std::span<const float> mean,
+                       const std::vector<double>& z, const FrameSvm& model) const;
   void FinishAtLeaf(const Query& query, int leaf, Recognition* out) const;
   double AcceptedFraction(const FrameSvm& model, const Query& query, int query_subplace) const;
 

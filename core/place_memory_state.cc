@@ -1,6 +1,7 @@
 // PlaceMemory's serialised form (proto/topos/v1/memory_state.proto): records
 // out, validated records in. Derived state (means, training samples, the
 // candidate index, leader lists) is never stored; it is rebuilt on restore.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -66,6 +67,12 @@ void OptionsToProto(const PlaceMemoryOptions& o, topos::v1::PlaceMemoryOptionsSt
   out->set_confirm_levels(o.confirm_levels);
   out->set_projection_dimension(o.projection_dimension);
   out->set_descriptor_length(o.descriptor_length);
+  out->set_recognition_rule(static_cast<uint32_t>(o.rule));
+  out->set_recognition_margin(o.recognition_margin);
+  out->set_sequence_margin(o.sequence_margin);
+  out->set_view_column_length(o.view_column_length);
+  out->set_max_column_shift(o.max_column_shift);
+  out->set_sequence_hops(o.sequence_hops);
 }
 
 PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in) {
@@ -84,6 +91,14 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
   o.confirm_levels = to_int(in.confirm_levels());
   o.projection_dimension = to_int(in.projection_dimension());
   o.descriptor_length = to_int(in.descriptor_length());
+  // Absent in memories saved before these fields: 0 = the thesis's walk with
+  // the rigid ρ, what those memories ran.
+  o.rule = static_cast<RecognitionRule>(to_int(in.recognition_rule()));
+  o.recognition_margin = in.recognition_margin();
+  o.sequence_margin = in.sequence_margin();
+  o.view_column_length = to_int(in.view_column_length());
+  o.max_column_shift = to_int(in.max_column_shift());
+  o.sequence_hops = in.sequence_hops() == 0 ? 1 : to_int(in.sequence_hops());
   return o;
 }
 
@@ -125,6 +140,7 @@ absl::StatusOr<topos::v1::LearnedPlaceRecord> PlaceMemory::PlaceRecord(uint64_t 
   }
   SvmToProto(p->model, out.mutable_model());
   for (const std::string& s : p->robot_ids) out.add_robot_ids(s);
+  for (uint64_t id : p->neighbours) out.add_neighbour_place_ids(id);
   return out;
 }
 
@@ -226,6 +242,16 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
       p.subplaces.push_back(std::move(learned));
     }
     for (const std::string& s : r.robot_ids()) p.robot_ids.push_back(s);
+    for (int k = 0; k < r.neighbour_place_ids_size(); ++k) {
+      const uint64_t id = r.neighbour_place_ids(k);
+      if (id == 0 || id > static_cast<uint64_t>(n) || id == p.id ||
+          (k > 0 && id <= r.neighbour_place_ids(k - 1))) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            field, ".neighbour_place_ids[", k, "] = ", id,
+            " is not another place's id in ascending order"));
+      }
+      p.neighbours.push_back(id);
+    }
     anchors.insert(anchors.end(), r.anchor_mean().begin(), r.anchor_mean().end());
     memory.places_.push_back(std::move(p));
   }
@@ -238,6 +264,17 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
       TOPOS_ASSIGN_OR_RETURN(p.subplaces[s].model,
                              SvmFromProto(r.subplaces(s).model(), frame_counts,
                                           absl::StrCat(field, ".subplaces[", s, "].model")));
+    }
+  }
+
+  // Links are stored at both ends (one write batch holds both records).
+  for (const LearnedPlace& p : memory.places_) {
+    for (uint64_t id : p.neighbours) {
+      const std::vector<uint64_t>& back = memory.places_[id - 1].neighbours;
+      if (!std::binary_search(back.begin(), back.end(), p.id)) {
+        return absl::InvalidArgumentError(absl::StrCat("places[", p.leaf, "] links place ", id,
+                                                       ", which does not link it back"));
+      }
     }
   }
 

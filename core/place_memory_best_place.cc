@@ -1,0 +1,93 @@
+// PlaceMemory's kBestPlace recognition rule and the topological links
+// (core/place_memory.h states the rules).
+#include <algorithm>
+#include <limits>
+#include <numeric>
+#include <utility>
+#include <vector>
+
+#include "core/place_memory.h"
+
+namespace topos {
+
+Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& context) const {
+  std::vector<int> candidates;
+  if (size() <= options_.exact_walk_max_places) {
+    candidates.resize(size());
+    std::iota(candidates.begin(), candidates.end(), 0);
+  } else {
+    candidates = CandidateLeaves(query);
+  }
+  // Rule 3: the place the stream just left is not a candidate.
+  const int previous_leaf =
+      context.previous_place_id != 0 ? place(context.previous_place_id)->leaf : -1;
+  constexpr double kNone = -std::numeric_limits<double>::infinity();
+  int best = -1;
+  double best_score = kNone;
+  double runner_up = kNone;
+  for (int leaf : candidates) {
+    if (leaf == previous_leaf) continue;
+    const double g = NodeScore(query, TreeNode::Leaf(leaf));
+    if (g > best_score || (g == best_score && leaf < best)) {
+      runner_up = best_score;
+      best_score = g;
+      best = leaf;
+    } else if (g > runner_up) {
+      runner_up = g;
+    }
+  }
+  Recognition out;
+  if (best < 0) return out;
+  out.best_place_id = places_[best].id;
+  out.best_score = best_score;
+  out.runner_up_score = runner_up;
+  out.path.push_back({TreeNode::Leaf(best), best_score});
+  out.score = best_score;
+  // Rule 2: the margin, relaxed along the robot's path.
+  double margin = options_.recognition_margin;
+  if (previous_leaf >= 0 && WithinLinks(context.previous_place_id, places_[best].id,
+                                         options_.sequence_hops)) {
+    margin = options_.sequence_margin;
+  }
+  // Rule 1 and rule 2.
+  if (!(best_score > options_.recognition_threshold) || best_score - runner_up < margin) {
+    return out;
+  }
+  FinishAtLeaf(query, best, &out);
+  return out;
+}
+
+bool PlaceMemory::WithinLinks(uint64_t from, uint64_t to, int hops) const {
+  std::vector<uint64_t> frontier = {from};
+  std::vector<uint64_t> seen = {from};
+  for (int h = 0; h < hops && !frontier.empty(); ++h) {
+    std::vector<uint64_t> next;
+    for (uint64_t id : frontier) {
+      for (uint64_t n : places_[id - 1].neighbours) {
+        if (n == to) return true;
+        if (std::find(seen.begin(), seen.end(), n) != seen.end()) continue;
+        seen.push_back(n);
+        next.push_back(n);
+      }
+    }
+    frontier = std::move(next);
+  }
+  return false;
+}
+
+void PlaceMemory::Link(uint64_t a, uint64_t b, std::vector<uint64_t>* changed) {
+  if (a == 0 || b == 0 || a == b) return;
+  auto add = [&](uint64_t from, uint64_t to) {
+    std::vector<uint64_t>& links = places_[from - 1].neighbours;
+    auto it = std::lower_bound(links.begin(), links.end(), to);
+    if (it != links.end() && *it == to) return;
+    links.insert(it, to);
+    if (std::find(changed->begin(), changed->end(), from) == changed->end()) {
+      changed->push_back(from);
+    }
+  };
+  add(a, b);
+  add(b, a);
+}
+
+}  // namespace topos
