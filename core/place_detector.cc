@@ -38,6 +38,16 @@ std::span<const float> HueBlock(const std::vector<float>& d) {
 }  // namespace
 
 absl::Status PlaceDetectorOptions::Validate() const {
+  if (segmentation != Segmentation::kCoherency && segmentation != Segmentation::kViewChange) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "segmentation = ", static_cast<int>(segmentation), " is not a segmentation"));
+  }
+  if (change_window < 1 || change_window > 64) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("change_window = ", change_window, ", must be in [1, 64]"));
+  }
+  TOPOS_RETURN_IF_ERROR(CheckFiniteNonNegative("change_threshold", change_threshold));
+  TOPOS_RETURN_IF_ERROR(CheckNonNegative("stream_mean_prior_frames", stream_mean_prior_frames));
   TOPOS_RETURN_IF_ERROR(CheckNonNegative("min_window_length (tau_w)", min_window_length));
   TOPOS_RETURN_IF_ERROR(CheckNonNegative("window_close_length (tau_n)", window_close_length));
   if (min_place_frames < 1) {
@@ -130,7 +140,19 @@ void PlaceDetector::ClosePlace(std::optional<DetectedPlace>* closed, int* discar
                    place.status().ToString().c_str());
       std::abort();
     }
-    *closed = *std::move(place);
+    DetectedPlace assembled = *std::move(place);
+    if (options_.stream_mean_prior_frames > 0) {
+      const double count = static_cast<double>(view_count_ + options_.stream_mean_prior_frames);
+      std::vector<float> shift(view_sum_.size());
+      for (size_t i = 0; i < shift.size(); ++i) shift[i] = static_cast<float>(view_sum_[i] / count);
+      auto subtract = [&](std::vector<float>& v) {
+        for (size_t i = 0; i < v.size(); ++i) v[i] -= shift[i];
+      };
+      for (std::vector<float>& d : assembled.descriptors) subtract(d);
+      subtract(assembled.mean);
+      for (Subplace& sp : assembled.subplaces) subtract(sp.mean);
+    }
+    *closed = std::move(assembled);
     ++places_emitted_;
   } else {
     *discarded = n;
@@ -149,6 +171,31 @@ absl::StatusOr<FrameResult> PlaceDetector::Push(uint64_t frame_id, const FrameFe
   FrameResult result;
   result.informative = features.value_mean > options_.min_value_mean &&
                        features.value_variance > options_.min_value_variance;
+
+  if (options_.segmentation == Segmentation::kViewChange) {
+    if (!result.informative) {  // rule V2
+      result.status = FrameStatus::kUninformative;
+      if (++uninformative_run_ == static_cast<uint64_t>(options_.min_window_length) + 1) {
+        const bool held = !place_.empty() || !waiting_.empty();
+        FlushViewChange(&result.closed_place, &result.discarded_place_frames);
+        if (held) {
+          result.window_close = WindowClose::kValid;
+          ++valid_windows_;
+        }
+      }
+    } else {
+      uninformative_run_ = 0;
+      result.status = previous_.has_value() ? FrameStatus::kCoherent : FrameStatus::kFirst;
+      previous_ = HeldFrame{frame_id, features.descriptor};
+      previous_has_hue_ = features.has_hue;
+      const std::span<const float> view = options_.PlaceView(features.descriptor);
+      AddToStreamMean(view);
+      PushViewChange(HeldFrame{frame_id, std::vector<float>(view.begin(), view.end())}, &result);
+    }
+    ++frames_accepted_;
+    last_frame_id_ = frame_id;
+    return result;
+  }
 
   if (!result.informative) {  // rule 2
     result.status = FrameStatus::kUninformative;
@@ -179,6 +226,7 @@ absl::StatusOr<FrameResult> PlaceDetector::Push(uint64_t frame_id, const FrameFe
     previous_ = HeldFrame{frame_id, features.descriptor};
     previous_has_hue_ = features.has_hue;
     const std::span<const float> view = options_.PlaceView(features.descriptor);
+    AddToStreamMean(view);
     HeldFrame frame{frame_id, std::vector<float>(view.begin(), view.end())};
 
     if (coherent) {
@@ -225,6 +273,11 @@ absl::StatusOr<FrameResult> PlaceDetector::Push(uint64_t frame_id, const FrameFe
 
 FinishResult PlaceDetector::Finish() {
   FinishResult result;
+  if (options_.segmentation == Segmentation::kViewChange) {  // rule V5
+    FlushViewChange(&result.closed_place, &result.discarded_place_frames);
+    *this = PlaceDetector(options_);
+    return result;
+  }
   ClosePlace(&result.closed_place, &result.discarded_place_frames);
   if (window_.has_value()) {
     result.dropped_window_frames = static_cast<int>(window_->frames.size());

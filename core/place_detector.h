@@ -47,6 +47,50 @@
 //      reservoir are dropped (a transition with nothing after it); the
 //      detector then restarts as new (a new stream, frame ids may restart).
 //
+// Segmentation kViewChange (PlaceDetectorOptions::segmentation; the map
+// defaults, a Topos extension) replaces rules 2-7. Let v_p be the place view
+// of the p-th informative frame since the stream (or the last gap) began and
+//   c(t) = 1 − ρ(mean(v_{t−W}, ..., v_{t−1}), mean(v_t, ..., v_{t+W−1}))
+// the change between the W (change_window) frames before t and the W frames
+// from t on, ρ the Pearson correlation.
+//   V1. Bad input: as rule 1.
+//   V2. Uninformative frames join no place and are not positions p. More
+//       than τ_w of them in a row are a gap: the frames waiting for a
+//       decision join the current place, which closes (rule 8), and the
+//       change scores start afresh.
+//   V3. The first informative frame has status FIRST, the others COHERENT.
+//       Each waits 2W − 1 more informative frames for its decision: on the
+//       arrival of frame p, frame t = p − 2W + 1 is decided (c is then known
+//       on [t − W, t + W]); FrameResult::view_change is c(p − W + 1).
+//   V4. t is a cut when c(t) > θ (change_threshold), c(t) is the largest c
+//       on [t − W, t + W] (ties: the earliest) and the current place already
+//       has τ_p frames: the current place closes (rule 8; window_close is
+//       kValid) and t starts the next one. Otherwise t joins the current
+//       place. No frame is a transition: places tile the informative frames.
+//   V5. Finish(): the waiting frames join the current place, which closes by
+//       rule 8; then the detector restarts as new.
+// Why: on the synthetic site and GardensPoint the χ² coherency of
+// consecutive bubble descriptors either never fires (a whole walk is one
+// place) or fires on most frames; the mean views of two windows change
+// little along a room or a stretch of path and much at doors and turns, and
+// the change shows at the same spots by day and by night, so revisits are
+// cut where the first walk was (EVALUATION.md, "Place detection").
+//
+// Stream mean (either segmentation; stream_mean_prior_frames = n0 > 0): the
+// views an emitted place carries (descriptors, mean, subplace means) are the
+// frames' place views minus S / (n + n0), S the sum and n the number of the
+// place views of every informative frame of this stream so far (the
+// subplace hierarchy is built on the views before the subtraction, which a
+// common offset does not change; kViewChange's c compares the two window
+// means minus the stream mean at the frame that computes it). Why: the frames of one walk share a look
+// — night noise and lamp falloff, one side of a path, one camera — that
+// correlates them with each other more than with the same spots seen
+// another time, so a night place learned on a revisit attracts the next
+// night places; subtracting the walk's own mean removes that shared part.
+// The n0 pseudo-frames (of a constant view, which ρ ignores) keep the first
+// places of a stream from subtracting their own mean. A robot that stays in
+// one spot for long pulls the mean towards that spot.
+//
 // Deviations from the original (original-system.md §2.1) and why:
 //   - Rule 6b: the original put only R + this frame back, losing the noisy
 //     window's informative frames.
@@ -99,10 +143,23 @@ namespace v1 {
 class PlaceDetectorState;
 }  // namespace v1
 
+// How the stream is cut into places (see the rules above).
+enum class Segmentation {
+  kCoherency = 0,   // the thesis: rules 2-7
+  kViewChange = 1,  // change points of the place view: rules V1-V5
+};
+
 // Thresholds; defaults are the original launch files' (Freiburg, original
 // descriptor). τ_κ / τ_κHue were tuned for the original descriptor's scale.
 // Field names follow topos.v1.DetectorConfig.
 struct PlaceDetectorOptions {
+  Segmentation segmentation = Segmentation::kCoherency;
+  // kViewChange: W, frames on each side of a candidate cut (1..64), and θ,
+  // the change c a cut must exceed (finite, >= 0).
+  int change_window = 5;
+  double change_threshold = 0.2;
+  // n0 of the stream mean (above), >= 0; 0 leaves the views as they are.
+  int stream_mean_prior_frames = 0;
   // τ_w: a window closes as valid (separating two places) when the span of
   // its incoherent/uninformative frames, end − start, is at least this. >= 0.
   int min_window_length = 3;
@@ -179,6 +236,8 @@ struct FrameResult {
   std::optional<DetectedPlace> closed_place;
   // Frames of a place that closed on this frame with fewer than τ_p frames.
   int discarded_place_frames = 0;
+  // kViewChange: c(p − W + 1), computed on this frame (0 when none is).
+  double view_change = 0.0;
 };
 
 struct FinishResult {
@@ -239,6 +298,13 @@ class PlaceDetector {
   void DrainReservoirInto(std::vector<HeldFrame>* out);
   // Rule 8: closes the current place into `result` and starts an empty one.
   void ClosePlace(std::optional<DetectedPlace>* closed, int* discarded);
+  // kViewChange: rules V2-V4 for an informative frame (place_view_detector.cc).
+  void PushViewChange(HeldFrame frame, FrameResult* result);
+  // kViewChange: the waiting frames join the current place, which closes;
+  // the change scores start afresh.
+  void FlushViewChange(std::optional<DetectedPlace>* closed, int* discarded);
+  // Adds a place view to the stream mean.
+  void AddToStreamMean(std::span<const float> view);
 
   PlaceDetectorOptions options_;
   uint64_t frames_accepted_ = 0;
@@ -252,6 +318,17 @@ class PlaceDetector {
   std::vector<HeldFrame> reservoir_;
   std::optional<HeldFrame> previous_;
   bool previous_has_hue_ = false;
+  // kViewChange: the informative frames waiting for their decision (at most
+  // 2W − 1, stream order), the position of the next frame to decide, and
+  // c(u) for u = change_first_ .. (positions since the last gap).
+  std::vector<HeldFrame> waiting_;
+  uint64_t next_decision_ = 0;
+  uint64_t change_first_ = 0;
+  std::vector<double> changes_;
+  uint64_t uninformative_run_ = 0;
+  // Stream mean: sum and count of the informative frames' place views.
+  std::vector<double> view_sum_;
+  uint64_t view_count_ = 0;
   uint64_t places_emitted_ = 0;
   uint64_t places_discarded_ = 0;
   uint64_t valid_windows_ = 0;

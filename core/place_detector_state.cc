@@ -61,6 +61,62 @@ absl::Status CheckFrameList(const char* name,
   return absl::OkStatus();
 }
 
+// The fields of the other segmentation are empty; kViewChange's are within
+// the bounds its rules keep; the stream mean matches the options.
+absl::Status CheckViewChangeState(const PlaceDetectorOptions& options,
+                                  const v1::PlaceDetectorState& state) {
+  const uint64_t w = static_cast<uint64_t>(options.change_window);
+  if (options.segmentation == Segmentation::kViewChange) {
+    if (state.has_window() || state.reservoir_size() > 0) {
+      return absl::InvalidArgumentError(
+          "window/reservoir are set although the segmentation is kViewChange");
+    }
+    if (static_cast<uint64_t>(state.waiting_frames_size()) > 2 * w - 1) {
+      return absl::InvalidArgumentError(absl::StrCat("waiting_frames holds ",
+                                                     state.waiting_frames_size(),
+                                                     " frames, at most 2 change_window - 1 = ",
+                                                     2 * w - 1));
+    }
+    const uint64_t known = state.next_decision_position() + state.waiting_frames_size();
+    if (static_cast<uint64_t>(state.changes_size()) > 2 * w + 1 ||
+        (state.changes_size() > 0 &&
+         (state.change_first_position() < w ||
+          state.change_first_position() + state.changes_size() + w > known + 1))) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "changes: ", state.changes_size(), " scores from position ",
+          state.change_first_position(), " do not fit ", known, " frames"));
+    }
+    for (int i = 0; i < state.changes_size(); ++i) {
+      if (!std::isfinite(state.changes(i)) || state.changes(i) < 0 || state.changes(i) > 2) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("changes[", i, "] = ", state.changes(i), ", must be in [0, 2]"));
+      }
+    }
+  } else if (state.waiting_frames_size() > 0 || state.changes_size() > 0 ||
+             state.next_decision_position() > 0) {
+    return absl::InvalidArgumentError(
+        "waiting_frames/changes are set although the segmentation is kCoherency");
+  }
+  if (state.uninformative_run() > state.frames_accepted()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "uninformative_run = ", state.uninformative_run(), " is above frames_accepted"));
+  }
+  const bool mean = options.stream_mean_prior_frames > 0 && state.view_count() > 0;
+  if (mean ? state.view_sum_size() != options.place_view_size()
+           : (state.view_sum_size() > 0 || state.view_count() > 0)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "view_sum has ", state.view_sum_size(), " values for view_count ", state.view_count(),
+        " and a place view of ", options.place_view_size(), " (stream_mean_prior_frames ",
+        options.stream_mean_prior_frames, ")"));
+  }
+  for (int i = 0; i < state.view_sum_size(); ++i) {
+    if (!std::isfinite(state.view_sum(i))) {
+      return absl::InvalidArgumentError(absl::StrCat("view_sum[", i, "] is not finite"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 v1::PlaceDetectorState PlaceDetector::ToProto() const {
@@ -95,6 +151,15 @@ v1::PlaceDetectorState PlaceDetector::ToProto() const {
   state.set_places_discarded(places_discarded_);
   state.set_valid_windows(valid_windows_);
   state.set_noisy_windows(noisy_windows_);
+  for (const HeldFrame& frame : waiting_) {
+    WriteFrame(frame.frame_id, frame.descriptor, state.add_waiting_frames());
+  }
+  state.set_next_decision_position(next_decision_);
+  state.set_change_first_position(change_first_);
+  state.mutable_changes()->Assign(changes_.begin(), changes_.end());
+  state.set_uninformative_run(uninformative_run_);
+  state.mutable_view_sum()->Assign(view_sum_.begin(), view_sum_.end());
+  state.set_view_count(view_count_);
   return state;
 }
 
@@ -115,10 +180,13 @@ absl::StatusOr<PlaceDetector> PlaceDetector::FromProto(const PlaceDetectorOption
                                          &last_held_id));
   }
   TOPOS_RETURN_IF_ERROR(CheckFrameList("reservoir", state.reservoir(), held_length, &last_held_id));
+  TOPOS_RETURN_IF_ERROR(
+      CheckFrameList("waiting_frames", state.waiting_frames(), held_length, &last_held_id));
+  TOPOS_RETURN_IF_ERROR(CheckViewChangeState(options, state));
 
   const uint64_t held = static_cast<uint64_t>(state.place_frames_size()) +
                         (state.has_window() ? state.window().frames_size() : 0) +
-                        state.reservoir_size();
+                        state.reservoir_size() + state.waiting_frames_size();
   if (held > state.frames_accepted()) {
     return absl::InvalidArgumentError(absl::StrCat("frames_accepted = ", state.frames_accepted(),
                                                    " is below the ", held, " frames held"));
@@ -207,6 +275,15 @@ absl::StatusOr<PlaceDetector> PlaceDetector::FromProto(const PlaceDetectorOption
   detector.places_discarded_ = state.places_discarded();
   detector.valid_windows_ = state.valid_windows();
   detector.noisy_windows_ = state.noisy_windows();
+  for (const v1::DetectorFrame& frame : state.waiting_frames()) {
+    detector.waiting_.push_back(to_held(frame));
+  }
+  detector.next_decision_ = state.next_decision_position();
+  detector.change_first_ = state.change_first_position();
+  detector.changes_.assign(state.changes().begin(), state.changes().end());
+  detector.uninformative_run_ = state.uninformative_run();
+  detector.view_sum_.assign(state.view_sum().begin(), state.view_sum().end());
+  detector.view_count_ = state.view_count();
   return detector;
 }
 
