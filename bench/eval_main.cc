@@ -120,6 +120,7 @@ struct Args {
   // Suite mode.
   std::string suite, manifest = "bench/suite/issue9.suite", data_dir = TOPOS_DATA_DIR,
                      cache_dir = "build/eval-cache", sweep;
+  std::vector<std::string> settings;  // --set PARAM=V, applied before --sweep
   std::vector<std::string> pair_names;
 };
 
@@ -194,6 +195,9 @@ int Parse(int argc, char** argv, Args* a) {
       ->delimiter(',')
       ->needs(suite);
   app.add_option("--sweep", a->sweep, "sweep one setting: PARAM=V[,V...]")->needs(suite);
+  app.add_option("--set", a->settings, "fixed settings under the sweep: PARAM=V[,PARAM=V...]")
+      ->delimiter(',')
+      ->needs(suite);
   try {
     app.parse(argc, argv);
     a->have_tau_r = tau_r->count() > 0;
@@ -381,6 +385,18 @@ absl::Status RunSuiteMode(const Args& a) {
   if (a.tau_r_sweep != 1) config->tau_r_sweep.clear();
   config->sweep_both_subplace_modes = false;
   if (!a.have_baselines) config->baselines = {"thumbnail"};
+  std::string settings_note;
+  for (const std::string& s : a.settings) {
+    std::vector<std::string> kv = absl::StrSplit(s, absl::MaxSplits('=', 1));
+    double x = 0;
+    if (kv.size() != 2 || !absl::SimpleAtod(kv[1], &x)) {
+      return absl::InvalidArgumentError(absl::StrCat("--set takes PARAM=V, got '", s, "'"));
+    }
+    if (absl::Status st = topos::bench::SetSweepParameter(kv[0], x, &*config); !st.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("--set ", s, ": ", st.message()));
+    }
+    absl::StrAppend(&settings_note, settings_note.empty() ? " --set " : ",", s);
+  }
   absl::StatusOr<std::string> text = ReadFile(a.manifest, "--manifest");
   if (!text.ok()) return text.status();
   absl::StatusOr<topos::bench::Suite> suite = topos::bench::ParseSuite(*text);
@@ -433,7 +449,8 @@ absl::Status RunSuiteMode(const Args& a) {
         topos::bench::RunSuite(*suite, *pairs, *config, a.data_dir, &cache, Progress);
     if (!outcome.ok()) return outcome.status();
     outcome->configuration = absl::StrCat("Suite '", a.suite, "', --config ", a.config,
-                                          a.method.empty() ? "" : " --method " + a.method);
+                                          a.method.empty() ? "" : " --method " + a.method,
+                                          settings_note);
     markdown = topos::bench::SuiteToMarkdown(*outcome);
     tables = topos::bench::SuiteTables(*outcome);
   }

@@ -125,6 +125,9 @@ absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& 
   TOPOS_ASSIGN_OR_RETURN(PlaceMemory memory, PlaceMemory::Create(options));
   ReplayResult out;
   for (int t = 0; t < traversal_count; ++t) {
+    // The place this traversal's robot was in just before (kBestPlace rules
+    // 2-3 and the topological links); each traversal is a new stream.
+    ObserveContext context;
     for (DetectedPlace place : detected[t].places) {  // a copy: subplaces may be collapsed
       if (!subplaces) CollapseSubplaces(&place);
       PlaceDecisionRecord record;
@@ -132,8 +135,9 @@ absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& 
       for (uint64_t id : place.frame_ids) record.frames.push_back(FromFrameId(id).second);
       if (t < first_revisit) {
         const auto start = std::chrono::steady_clock::now();
-        TOPOS_ASSIGN_OR_RETURN(Decision d, memory.Learn(place, names[t]));
+        TOPOS_ASSIGN_OR_RETURN(Decision d, memory.Learn(place, names[t], context));
         out.decision_seconds.push_back(SecondsSince(start));
+        context.previous_place_id = d.place_id;
         record.place_id = d.place_id;
         out.decisions.push_back(std::move(record));
         continue;
@@ -146,8 +150,9 @@ absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& 
         prior_of_place[p.id].insert(p.frame_ids.begin(), p.frame_ids.end());
       }
       const auto start = std::chrono::steady_clock::now();
-      TOPOS_ASSIGN_OR_RETURN(Decision d, memory.Observe(place, names[t]));
+      TOPOS_ASSIGN_OR_RETURN(Decision d, memory.Observe(place, names[t], context));
       out.decision_seconds.push_back(SecondsSince(start));
+      context.previous_place_id = d.place_id;
       record.recognized = d.kind == DecisionKind::kRecognized;
       record.place_id = d.place_id;
       record.score = d.score;

@@ -6,6 +6,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "base/status_macros.h"
+#include "core/gradient_block.h"
+#include "core/place_detector.h"
+#include "core/place_memory.h"
 
 namespace topos::bench {
 namespace {
@@ -319,6 +322,13 @@ std::string SuiteToMarkdown(const SuiteOutcome& outcome) {
   return out;
 }
 
+namespace {
+// Values per column of the gradient block (cv::HOGDescriptor orders blocks
+// column by column: 3 blocks of 36 values): the unit of a sideways shift.
+constexpr int kGradientBlockColumnValues =
+    GradientBlock::kLength / (GradientBlock::kWidth / GradientBlock::kCellSize - 1);
+}  // namespace
+
 absl::Status SetSweepParameter(const std::string& name, double value, EvaluationConfig* c) {
   const int as_int = static_cast<int>(std::lround(value));
   const bool integral = std::abs(value - as_int) < 1e-9;
@@ -351,10 +361,38 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
     c->memory.svm.nu = value;
   } else if (name == "tau_r") {
     c->memory.recognition_threshold = value;
+  } else if (name == "segmentation") {
+    TOPOS_RETURN_IF_ERROR(need_int());
+    c->detector.segmentation = static_cast<Segmentation>(as_int);
+  } else if (name == "change_window") {
+    TOPOS_RETURN_IF_ERROR(need_int());
+    c->detector.change_window = as_int;
+  } else if (name == "change_threshold") {
+    c->detector.change_threshold = value;
+  } else if (name == "stream_mean_prior") {
+    TOPOS_RETURN_IF_ERROR(need_int());
+    c->detector.stream_mean_prior_frames = as_int;
+  } else if (name == "rule") {
+    TOPOS_RETURN_IF_ERROR(need_int());
+    c->memory.rule = static_cast<RecognitionRule>(as_int);
+  } else if (name == "margin") {
+    c->memory.recognition_margin = value;
+  } else if (name == "sequence_margin") {
+    c->memory.sequence_margin = value;
+  } else if (name == "sequence_hops") {
+    TOPOS_RETURN_IF_ERROR(need_int());
+    c->memory.sequence_hops = as_int;
+  } else if (name == "column_shift") {
+    // The gradient block's place view: 7 block columns of 108 values.
+    TOPOS_RETURN_IF_ERROR(need_int());
+    c->memory.max_column_shift = as_int;
+    c->memory.view_column_length = as_int > 0 ? kGradientBlockColumnValues : 0;
   } else {
     return absl::InvalidArgumentError(absl::StrCat(
         "unknown sweep parameter '", name,
-        "' (tau_kappa, tau_kappa_hue, tau_mu, tau_sigma, tau_w, tau_n, tau_p, gamma, nu, tau_r)"));
+        "' (tau_kappa, tau_kappa_hue, tau_mu, tau_sigma, tau_w, tau_n, tau_p, gamma, nu, tau_r, "
+        "segmentation, change_window, change_threshold, stream_mean_prior, rule, margin, "
+        "sequence_margin, sequence_hops, column_shift)"));
   }
   TOPOS_RETURN_IF_ERROR(c->detector.Validate());
   return c->memory.Validate();
