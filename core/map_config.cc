@@ -2,6 +2,7 @@
 
 #include <string>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "base/field_status.h"
 #include "base/status_macros.h"
@@ -62,6 +63,12 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
     settings.descriptor.gradient_block = config.descriptor_config().gradient_block();
   }
   settings.DeriveLengths();
+  if (!settings.descriptor.gradient_block) {
+    // The default sideways shift is over the gradient block's columns; the
+    // bubbles alone have none (their harmonics are pan-invariant already).
+    settings.memory.view_column_length = 0;
+    settings.memory.max_column_shift = 0;
+  }
   const topos::v1::IlluminationConfig& ill = config.illumination();
   IlluminationOptions& io = settings.descriptor.illumination;
   if (ill.method() != topos::v1::ILLUMINATION_METHOD_UNSPECIFIED) {
@@ -104,6 +111,25 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
   if (det.has_hue_coherency_threshold()) d.hue_coherency_threshold = det.hue_coherency_threshold();
   if (det.has_min_value_mean()) d.min_value_mean = det.min_value_mean();
   if (det.has_min_value_variance()) d.min_value_variance = det.min_value_variance();
+  switch (det.segmentation()) {
+    case topos::v1::SEGMENTATION_UNSPECIFIED:
+      break;
+    case topos::v1::SEGMENTATION_COHERENCY:
+      d.segmentation = Segmentation::kCoherency;
+      break;
+    case topos::v1::SEGMENTATION_VIEW_CHANGE:
+      d.segmentation = Segmentation::kViewChange;
+      break;
+    default:
+      return InvalidField("map.config.detector.segmentation",
+                        absl::StrCat("map.config.detector.segmentation = ", det.segmentation(),
+                                     " is not a segmentation"));
+  }
+  if (det.has_change_window()) d.change_window = det.change_window();
+  if (det.has_change_threshold()) d.change_threshold = det.change_threshold();
+  if (det.has_stream_mean_prior_frames()) {
+    d.stream_mean_prior_frames = det.stream_mean_prior_frames();
+  }
   const topos::v1::MemoryConfig& mem = config.memory();
   if (mem.has_min_subplace_size()) d.max_outlier_cluster_size = mem.min_subplace_size();
   if (absl::Status s = d.Validate(); !s.ok()) return Section(s, "map.config.detector");
@@ -115,15 +141,46 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
   }
   if (mem.has_svm_nu()) m.svm.nu = mem.svm_nu();
   if (mem.has_svm_gamma()) m.svm.gamma = mem.svm_gamma();
+  switch (mem.recognition_rule()) {
+    case topos::v1::RECOGNITION_RULE_UNSPECIFIED:
+      break;
+    case topos::v1::RECOGNITION_RULE_TREE_WALK:
+      m.rule = RecognitionRule::kTreeWalk;
+      break;
+    case topos::v1::RECOGNITION_RULE_BEST_PLACE:
+      m.rule = RecognitionRule::kBestPlace;
+      break;
+    default:
+      return InvalidField("map.config.memory.recognition_rule",
+                        absl::StrCat("map.config.memory.recognition_rule = ",
+                                     mem.recognition_rule(), " is not a rule"));
+  }
+  if (mem.has_recognition_margin()) m.recognition_margin = mem.recognition_margin();
+  if (mem.has_sequence_margin()) m.sequence_margin = mem.sequence_margin();
+  if (mem.has_sequence_hops()) m.sequence_hops = mem.sequence_hops();
+  if (mem.has_view_column_length()) m.view_column_length = mem.view_column_length();
+  if (mem.has_max_column_shift()) m.max_column_shift = mem.max_column_shift();
   if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
   if (absl::Status s = settings.Validate(); !s.ok()) return Section(s, "map.config");
   return settings;
 }
 
 absl::StatusOr<PipelineOptions> ResolveStoredMapConfig(const topos::v1::MapConfig& config) {
-  if (config.descriptor_config().has_gradient_block()) return ResolveMapConfig(config);
+  // Fields a config stored before they existed leaves unset mean what the
+  // code did then, not today's map defaults.
   topos::v1::MapConfig old = config;
-  old.mutable_descriptor_config()->set_gradient_block(false);
+  if (!config.descriptor_config().has_gradient_block()) {
+    old.mutable_descriptor_config()->set_gradient_block(false);
+  }
+  if (!config.detector().has_segmentation()) {
+    old.mutable_detector()->set_segmentation(topos::v1::SEGMENTATION_COHERENCY);
+    old.mutable_detector()->set_stream_mean_prior_frames(0);
+  }
+  if (!config.memory().has_recognition_rule()) {
+    old.mutable_memory()->set_recognition_rule(topos::v1::RECOGNITION_RULE_TREE_WALK);
+    old.mutable_memory()->set_view_column_length(0);
+    old.mutable_memory()->set_max_column_shift(0);
+  }
   return ResolveMapConfig(old);
 }
 
@@ -155,12 +212,27 @@ topos::v1::MapConfig ResolvedConfig(const PipelineOptions& settings) {
   det->set_hue_coherency_threshold(d.hue_coherency_threshold);
   det->set_min_value_mean(d.min_value_mean);
   det->set_min_value_variance(d.min_value_variance);
+  det->set_segmentation(d.segmentation == Segmentation::kViewChange
+                            ? topos::v1::SEGMENTATION_VIEW_CHANGE
+                            : topos::v1::SEGMENTATION_COHERENCY);
+  det->set_change_window(d.change_window);
+  det->set_change_threshold(d.change_threshold);
+  det->set_stream_mean_prior_frames(d.stream_mean_prior_frames);
   topos::v1::MemoryConfig* mem = config.mutable_memory();
   mem->set_recognition_threshold(settings.memory.recognition_threshold);
   mem->set_min_places_before_recognition(settings.memory.min_places_for_recognition);
   mem->set_min_subplace_size(d.max_outlier_cluster_size);
   mem->set_svm_nu(settings.memory.svm.nu);
   mem->set_svm_gamma(settings.memory.svm.gamma);
+  const PlaceMemoryOptions& m = settings.memory;
+  mem->set_recognition_rule(m.rule == RecognitionRule::kBestPlace
+                                ? topos::v1::RECOGNITION_RULE_BEST_PLACE
+                                : topos::v1::RECOGNITION_RULE_TREE_WALK);
+  mem->set_recognition_margin(m.recognition_margin);
+  mem->set_sequence_margin(m.sequence_margin);
+  mem->set_sequence_hops(m.sequence_hops);
+  mem->set_view_column_length(m.view_column_length);
+  mem->set_max_column_shift(m.max_column_shift);
   return config;
 }
 

@@ -2,6 +2,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
+#include "core/gradient_block.h"
 
 namespace topos {
 
@@ -96,10 +97,40 @@ PipelineOptions DefaultPipelineOptions() {
   o.memory.svm.gamma = 0.1;
   // With night frames the SVMs rarely vote (η ≈ 0), so g ≈ ρ, which is
   // 0.6-0.8 between a night place and the wrong day place and 0.8-1.4 for
-  // the right one; τ_r = 0.85 favours precision (a false recognition merges
-  // two places for good, a missed one only learns a duplicate). 0.8-0.9
-  // gave the same decisions on GardensPoint.
-  o.memory.recognition_threshold = 0.85;
+  // the right one; a false recognition merges two places for good, a missed
+  // one only learns a duplicate (τ_r is set below, for the issue-9 rule).
+  // Issue 9: robots that walk different lines. Chosen on the validation
+  // pairs of bench/suite/issue9.suite only (sim seeds 1-8 walked 0.5-0.7 m
+  // to the side and in other light, GardensPoint frames 0-99 shifted,
+  // rolled, zoomed); EVALUATION.md, "Map defaults for robots on different
+  // lines", has the sweeps and the report pairs. The rule: place precision
+  // >= 0.95 in every validation group, then the most recognitions.
+  //
+  // Places follow the scene: the coherency rule cut a 200-frame synthetic
+  // walk into one or two places (median 186 frames), so nothing finer than
+  // "the whole walk" could be recognised; change points of the place
+  // view's 5-frame window means (θ = 0.2) give places of ~15 frames
+  // (6 per 100 frames) at the same spots on every walk.
+  o.detector.segmentation = Segmentation::kViewChange;
+  o.detector.change_window = 5;
+  o.detector.change_threshold = 0.2;
+  // Precision first: the best place must beat the runner-up by 0.05 in g,
+  // also along the robot's path (with no margin along the path, places
+  // next to the right one were recognised: 36 false of 91 on the lateral
+  // pairs). One column of sideways shift (108 values of the gradient
+  // block, 1/7 of the view) lets a place seen from a metre to the side
+  // score as itself (GardensPoint shifted day: 12 of 20 places vs 5).
+  o.memory.rule = RecognitionRule::kBestPlace;
+  o.memory.recognition_margin = 0.05;
+  o.memory.sequence_margin = 0.05;
+  o.memory.view_column_length =
+      GradientBlock::kLength / (GradientBlock::kWidth / GradientBlock::kCellSize - 1);
+  o.memory.max_column_shift = 1;
+  // τ_r = 0.95 with this rule: 0.85 and 0.9 recognised wrong places on the
+  // lateral pairs (precision 0.59-0.75, and 0.14-0.21 when the light also
+  // changes); 0.95 made no false recognition on any validation pair; 1.0
+  // halved the recognitions again (GardensPoint shifted day: 0 of 20).
+  o.memory.recognition_threshold = 0.95;
   o.DeriveLengths();
   return o;
 }

@@ -123,7 +123,12 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(const DetectedPlac
   TOPOS_RETURN_IF_ERROR(broken_);
   const int size_before = memory_->size();
   const Stopwatch stopwatch;
-  TOPOS_ASSIGN_OR_RETURN(Decision decision, memory_->Observe(place, robot_id));
+  // The robot's previous place; one the memory no longer holds (a map
+  // replaced by an import under a live session) is no context.
+  ObserveContext context;
+  const uint64_t previous = session.record.previous_place_id();
+  if (previous <= static_cast<uint64_t>(memory_->size())) context.previous_place_id = previous;
+  TOPOS_ASSIGN_OR_RETURN(Decision decision, memory_->Observe(place, robot_id, context));
   metrics_->ObserveStage(Stage::kMemory, stopwatch.seconds());
 
   CommittedDecision committed;
@@ -137,7 +142,9 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(const DetectedPlac
   if (build.ok()) {
     batch.writes.insert(batch.writes.end(), session.frame_writes.begin(),
                         session.frame_writes.end());
-    batch.writes.push_back(records::PutSession(session.record));
+    topos::v1::SessionRecord record = session.record;
+    record.set_previous_place_id(decision.place_id);
+    batch.writes.push_back(records::PutSession(record));
     batch.writes.push_back(records::PutEvent(next_event_id_, committed.event));
   }
   batch.sync = true;

@@ -202,6 +202,7 @@ absl::Status RobotSession::CommitPlace(const DetectedPlace& place,
   TOPOS_ASSIGN_OR_RETURN(CommittedDecision committed,
                          runtime_->writer().ObserveAndCommit(place, record_.robot_id(),
                                                              SnapshotWrite(), unsaved_frames_));
+  record_.set_previous_place_id(committed.decision.place_id);  // as stored with the decision
   frames_.Commit();
   unsaved_frames_ = 0;
   unsaved_refusals_ = 0;

@@ -63,6 +63,61 @@ TEST(MapConfigTest, StoredConfigWithoutTheBlockKeepsTheBubblesAlone) {
   EXPECT_TRUE(stored->descriptor.gradient_block);
 }
 
+// A map stored before segmentation / recognition_rule existed keeps the
+// coherency detector and the tree walk with the rigid ρ, whatever today's
+// defaults are; a stored config that names them keeps what it names.
+TEST(MapConfigTest, StoredConfigWithoutTheRulesKeepsCoherencyAndTheTreeWalk) {
+  topos::v1::MapConfig config;
+  config.mutable_descriptor_config()->set_gradient_block(true);
+  config.mutable_memory()->set_recognition_threshold(0.85);
+  absl::StatusOr<PipelineOptions> stored = ResolveStoredMapConfig(config);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_EQ(stored->detector.segmentation, Segmentation::kCoherency);
+  EXPECT_EQ(stored->detector.stream_mean_prior_frames, 0);
+  EXPECT_EQ(stored->memory.rule, RecognitionRule::kTreeWalk);
+  EXPECT_EQ(stored->memory.max_column_shift, 0);
+  EXPECT_EQ(stored->memory.view_column_length, 0);
+
+  config.mutable_detector()->set_segmentation(topos::v1::SEGMENTATION_VIEW_CHANGE);
+  config.mutable_detector()->set_change_window(4);
+  config.mutable_memory()->set_recognition_rule(topos::v1::RECOGNITION_RULE_BEST_PLACE);
+  config.mutable_memory()->set_recognition_margin(0.125);
+  config.mutable_memory()->set_view_column_length(108);
+  config.mutable_memory()->set_max_column_shift(1);
+  stored = ResolveStoredMapConfig(config);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_EQ(stored->detector.segmentation, Segmentation::kViewChange);
+  EXPECT_EQ(stored->detector.change_window, 4);
+  EXPECT_EQ(stored->memory.rule, RecognitionRule::kBestPlace);
+  EXPECT_EQ(stored->memory.recognition_margin, 0.125);
+  EXPECT_EQ(stored->memory.max_column_shift, 1);
+
+  // ResolvedConfig writes every new field, so the stored form round-trips.
+  const topos::v1::MapConfig resolved = ResolvedConfig(*stored);
+  EXPECT_TRUE(resolved.detector().has_segmentation());
+  EXPECT_TRUE(resolved.memory().has_recognition_rule());
+  absl::StatusOr<PipelineOptions> again = ResolveStoredMapConfig(resolved);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->detector.segmentation, Segmentation::kViewChange);
+  EXPECT_EQ(again->detector.change_window, 4);
+  EXPECT_EQ(again->memory.rule, RecognitionRule::kBestPlace);
+  EXPECT_EQ(again->memory.recognition_margin, 0.125);
+  EXPECT_EQ(again->memory.view_column_length, 108);
+}
+
+TEST(MapConfigTest, UnknownRuleOrSegmentationNamesTheField) {
+  topos::v1::MapConfig config;
+  config.mutable_memory()->set_recognition_rule(static_cast<topos::v1::RecognitionRule>(7));
+  absl::StatusOr<PipelineOptions> s = ResolveMapConfig(config);
+  ASSERT_TRUE(absl::IsInvalidArgument(s.status()));
+  EXPECT_THAT(std::string(s.status().message()), HasSubstr("memory.recognition_rule"));
+  config.clear_memory();
+  config.mutable_detector()->set_segmentation(static_cast<topos::v1::Segmentation>(9));
+  s = ResolveMapConfig(config);
+  ASSERT_TRUE(absl::IsInvalidArgument(s.status()));
+  EXPECT_THAT(std::string(s.status().message()), HasSubstr("detector.segmentation"));
+}
+
 TEST(MapConfigTest, BadValuesNameTheField) {
   topos::v1::MapConfig config;
   config.mutable_detector()->set_min_place_frames(0);

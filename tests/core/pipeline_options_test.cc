@@ -31,7 +31,21 @@ TEST(PipelineDefaultsTest, MapDefaultsAreTheDocumentedValues) {
   EXPECT_DOUBLE_EQ(o.detector.min_value_variance, 0.01);
   // Memory: SVM γ 0.1, τ_r 0.85.
   EXPECT_DOUBLE_EQ(o.memory.svm.gamma, 0.1);
-  EXPECT_DOUBLE_EQ(o.memory.recognition_threshold, 0.85);
+  // Issue 9 (EVALUATION.md, "Map defaults for robots on different lines"):
+  // chosen on the suite's validation pairs; before it the map used the
+  // coherency detector, the tree walk, rigid ρ and τ_r = 0.85, which stored
+  // maps keep (map_config_test).
+  EXPECT_EQ(o.detector.segmentation, Segmentation::kViewChange);
+  EXPECT_EQ(o.detector.change_window, 5);
+  EXPECT_DOUBLE_EQ(o.detector.change_threshold, 0.2);
+  EXPECT_EQ(o.detector.stream_mean_prior_frames, 0);
+  EXPECT_EQ(o.memory.rule, RecognitionRule::kBestPlace);
+  EXPECT_DOUBLE_EQ(o.memory.recognition_margin, 0.05);
+  EXPECT_DOUBLE_EQ(o.memory.sequence_margin, 0.05);
+  EXPECT_EQ(o.memory.sequence_hops, 1);
+  EXPECT_EQ(o.memory.view_column_length, 108);
+  EXPECT_EQ(o.memory.max_column_shift, 1);
+  EXPECT_DOUBLE_EQ(o.memory.recognition_threshold, 0.95);
 }
 
 TEST(PipelineDefaultsTest, ThesisPresetIsTheFreiburgAdaptiveGammaLaunch) {
@@ -53,6 +67,9 @@ TEST(PipelineDefaultsTest, ThesisPresetIsTheFreiburgAdaptiveGammaLaunch) {
   EXPECT_DOUBLE_EQ(o.detector.min_value_variance, 0.001);
   EXPECT_DOUBLE_EQ(o.memory.recognition_threshold, 1.8);
   EXPECT_DOUBLE_EQ(o.memory.svm.gamma, 1.0);  // the original's RBF γ
+  EXPECT_EQ(o.detector.segmentation, Segmentation::kCoherency);
+  EXPECT_EQ(o.memory.rule, RecognitionRule::kTreeWalk);
+  EXPECT_EQ(o.memory.max_column_shift, 0);
 }
 
 }  // namespace
