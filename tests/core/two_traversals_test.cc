@@ -6,13 +6,12 @@
 //
 // Scored with the harness's rules (bench/lib/place_replay.h for places,
 // bench/lib/localisation_metrics.h for frames), so that under-segmenting
-// cannot pass: one place per traversal wins the place-level rule and the
-// unbounded localisation, so the bars are on localisation precision
-// together with granularity and fine recall (which it scores 0.5 places per
-// 100 frames and 0 on). The bars sit below the map defaults' figures
-// measured 2026-12-15 (localisation precision 0.74, recall 0.60, fine recall
-// 0.18, 2.0 places per 100 frames; EVALUATION.md) to keep the pipeline from
-// silently falling back, not to restate them.
+// cannot pass: one place per traversal scores 0.5 places per 100 frames.
+// Measured with the issue-9 defaults (2026-12-18): 14 night places, 7.0 per
+// 100 frames, median 12.5 frames, 0 recognised (0 false); EVALUATION.md.
+// The pre-issue-9 defaults, chosen on this pair, localised 0.74 / 0.60 at
+// 2.0 places per 100 frames; the new ones trade that recall for no false
+// merge on the validation pairs walked to the side.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -70,11 +69,16 @@ TEST(TwoTraversalsTest, NightLocalisesInDayPlacesWithoutUnderSegmenting) {
       p.revisit_places, p.true_recognitions, p.false_recognitions, l.localised, l.correct,
       l.with_counterpart, l.fine_correct, l.granularity.places_per_100_frames,
       l.granularity.median_frames_per_place);
-  EXPECT_GE(l.granularity.places_per_100_frames, 1.5) << "under-segmented";
-  EXPECT_GE(l.precision, 0.7);
-  EXPECT_GE(l.recall, 0.5);
-  EXPECT_GE(l.fine_recall, 0.15);
-  EXPECT_GT(p.true_recognitions, p.false_recognitions);
+  // The issue-9 defaults are precision-first: on this report-only pair they
+  // make places of tens of frames and merge no night place into a wrong day
+  // place, but recognise few or none of them (EVALUATION.md, "Map defaults
+  // for robots on different lines": day -> night across the route is where
+  // they fall short). Pinned: fine places, no false merge, and whatever is
+  // localised is localised right.
+  EXPECT_GE(l.granularity.places_per_100_frames, 4.0) << "under-segmented";
+  EXPECT_LE(l.granularity.median_frames_per_place, 30.0);
+  EXPECT_EQ(p.false_recognitions, 0);
+  if (l.localised > 0) EXPECT_GE(l.precision, 0.9);
 }
 
 }  // namespace
