@@ -153,6 +153,24 @@ TEST(SuiteTest, PoolsPairsAndSweepsWithoutRedescribing) {
   EXPECT_FALSE(SetSweepParameter("tau_p", 2.5, &c).ok());
   ASSERT_TRUE(SetSweepParameter("tau_p", 4, &c).ok());
   EXPECT_EQ(c.detector.min_place_frames, 4);
+  // The issue-9 settings: rule and segmentation by number, the shift in
+  // gradient-block columns of 108 values, margins validated together.
+  ASSERT_TRUE(SetSweepParameter("rule", 0, &c).ok());
+  EXPECT_EQ(c.memory.rule, RecognitionRule::kTreeWalk);
+  ASSERT_TRUE(SetSweepParameter("segmentation", 1, &c).ok());
+  EXPECT_EQ(c.detector.segmentation, Segmentation::kViewChange);
+  EvaluationConfig bad = c;
+  EXPECT_FALSE(SetSweepParameter("segmentation", 5, &bad).ok());
+  ASSERT_TRUE(SetSweepParameter("column_shift", 0, &c).ok());
+  EXPECT_EQ(c.memory.view_column_length, 0);
+  ASSERT_TRUE(SetSweepParameter("column_shift", 2, &c).ok());
+  EXPECT_EQ(c.memory.view_column_length, 108);
+  EXPECT_EQ(c.memory.max_column_shift, 2);
+  ASSERT_TRUE(SetSweepParameter("margin", 0.1, &c).ok());
+  bad = c;
+  EXPECT_FALSE(SetSweepParameter("sequence_margin", 0.2, &bad).ok());
+  ASSERT_TRUE(SetSweepParameter("sequence_margin", 0.05, &c).ok());
+  EXPECT_DOUBLE_EQ(c.memory.sequence_margin, 0.05);
 }
 
 }  // namespace
