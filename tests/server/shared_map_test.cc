@@ -64,7 +64,17 @@ TEST(SharedMapTest, NightRobotRecognisesWhatTheDayRobotLearnedWhileAWatcherSeesB
 
   auto client = client::NavigationClient::Create(target);
   ASSERT_TRUE(client.ok()) << client.status();
-  auto map = (*client)->GetOrCreateMap("campus", v1::MapConfig());
+  // The pre-issue-9 map settings (coherency places, tree walk, τ_r 0.85):
+  // under them night_right recognises day_right places (EVALUATION.md); the
+  // precision-first defaults recognise none at night on this pair, and this
+  // test is about two robots sharing one map, not about the defaults.
+  v1::MapConfig config;
+  config.mutable_detector()->set_segmentation(v1::SEGMENTATION_COHERENCY);
+  config.mutable_memory()->set_recognition_rule(v1::RECOGNITION_RULE_TREE_WALK);
+  config.mutable_memory()->set_recognition_threshold(0.85);
+  config.mutable_memory()->set_max_column_shift(0);
+  config.mutable_memory()->set_view_column_length(0);
+  auto map = (*client)->GetOrCreateMap("campus", config);
   ASSERT_TRUE(map.ok()) << map.status();
 
   RobotEvents day_events, night_events;
