@@ -51,15 +51,15 @@ FrameFeatures Blend(int a, int b, float alpha, int frame) {
   return fa;
 }
 
-struct Run {
+struct DetectorRun {
   std::vector<std::vector<uint64_t>> places;  // frame ids of each emitted place
   std::vector<int> closed_on;                 // frame index each place closed on (-1: Finish)
   int discarded = 0;
 };
 
-Run Detect(PlaceDetector& detector, const std::vector<FrameFeatures>& frames, uint64_t first_id = 0,
-           bool finish = true) {
-  Run run;
+DetectorRun Detect(PlaceDetector& detector, const std::vector<FrameFeatures>& frames,
+                   uint64_t first_id = 0, bool finish = true) {
+  DetectorRun run;
   for (size_t k = 0; k < frames.size(); ++k) {
     absl::StatusOr<FrameResult> r = detector.Push(first_id + k, frames[k]);
     EXPECT_TRUE(r.ok()) << r.status();
@@ -91,7 +91,7 @@ TEST(ViewChangeTest, CutsWhereTheViewChanges) {
   for (int k = 0; k < 20; ++k) frames.push_back(Frame(0, k));
   for (int k = 20; k < 40; ++k) frames.push_back(Frame(1, k));
   PlaceDetector d = *PlaceDetector::Create(ViewChangeOptions());
-  const Run run = Detect(d, frames);
+  const DetectorRun run = Detect(d, frames);
   ASSERT_EQ(run.places.size(), 2u);
   EXPECT_EQ(run.places[0], Ids(0, 19));
   EXPECT_EQ(run.places[1], Ids(20, 39));
@@ -104,7 +104,7 @@ TEST(ViewChangeTest, ACoherentRunIsOnePlace) {
   std::vector<FrameFeatures> frames;
   for (int k = 0; k < 40; ++k) frames.push_back(Frame(2, k));
   PlaceDetector d = *PlaceDetector::Create(ViewChangeOptions());
-  const Run run = Detect(d, frames);
+  const DetectorRun run = Detect(d, frames);
   ASSERT_EQ(run.places.size(), 1u);
   EXPECT_EQ(run.places[0], Ids(0, 39));
 }
@@ -115,7 +115,7 @@ TEST(ViewChangeTest, AGradualChangeCutsOnceAtItsPeak) {
   for (int k = 0; k < 3; ++k) frames.push_back(Blend(0, 1, 0.25f * (k + 1), 20 + k));
   for (int k = 23; k < 43; ++k) frames.push_back(Frame(1, k));
   PlaceDetector d = *PlaceDetector::Create(ViewChangeOptions());
-  const Run run = Detect(d, frames);
+  const DetectorRun run = Detect(d, frames);
   ASSERT_EQ(run.places.size(), 2u);
   // The cut lies inside the blend, and the two places tile the stream.
   const uint64_t cut = run.places[1].front();
@@ -130,7 +130,7 @@ TEST(ViewChangeTest, NoCutBeforeTheCurrentPlaceHasTauPFrames) {
   for (int k = 0; k < 4; ++k) frames.push_back(Frame(0, k));  // τ_p = 5
   for (int k = 4; k < 30; ++k) frames.push_back(Frame(1, k));
   PlaceDetector d = *PlaceDetector::Create(ViewChangeOptions());
-  const Run run = Detect(d, frames);
+  const DetectorRun run = Detect(d, frames);
   ASSERT_EQ(run.places.size(), 1u);
   EXPECT_EQ(run.places[0], Ids(0, 29));
 }
@@ -153,7 +153,7 @@ TEST(ViewChangeTest, UninformativeFramesAreSkippedButALongRunIsAGap) {
   frames.push_back(Frame(0, 11, false));
   for (int k = 12; k < 24; ++k) frames.push_back(Frame(0, k));
   PlaceDetector d = *PlaceDetector::Create(ViewChangeOptions());
-  Run run = Detect(d, frames);
+  DetectorRun run = Detect(d, frames);
   ASSERT_EQ(run.places.size(), 1u);
   EXPECT_EQ(run.places[0].size(), 22u);
 
@@ -171,7 +171,7 @@ TEST(ViewChangeTest, FinishDiscardsAShortLastPlace) {
   std::vector<FrameFeatures> frames;
   for (int k = 0; k < 3; ++k) frames.push_back(Frame(0, k));
   PlaceDetector d = *PlaceDetector::Create(ViewChangeOptions());
-  const Run run = Detect(d, frames);
+  const DetectorRun run = Detect(d, frames);
   EXPECT_TRUE(run.places.empty());
   EXPECT_EQ(run.discarded, 3);
 }
@@ -184,15 +184,15 @@ TEST(ViewChangeTest, ARestoredDetectorContinuesExactly) {
   PlaceDetectorOptions o = ViewChangeOptions();
   o.stream_mean_prior_frames = 10;
   PlaceDetector whole = *PlaceDetector::Create(o);
-  const Run expected = Detect(whole, frames);
+  const DetectorRun expected = Detect(whole, frames);
   ASSERT_EQ(expected.places.size(), 3u);
   for (size_t split : {3u, 22u, 24u, 41u}) {
     PlaceDetector first = *PlaceDetector::Create(o);
-    Run run = Detect(first, {frames.begin(), frames.begin() + split}, 0, /*finish=*/false);
+    DetectorRun run = Detect(first, {frames.begin(), frames.begin() + split}, 0, /*finish=*/false);
     absl::StatusOr<PlaceDetector> restored = PlaceDetector::FromProto(o, first.ToProto());
     ASSERT_TRUE(restored.ok()) << restored.status();
     EXPECT_EQ(restored->ToProto().SerializeAsString(), first.ToProto().SerializeAsString());
-    const Run rest = Detect(*restored, {frames.begin() + split, frames.end()}, split);
+    const DetectorRun rest = Detect(*restored, {frames.begin() + split, frames.end()}, split);
     run.places.insert(run.places.end(), rest.places.begin(), rest.places.end());
     EXPECT_EQ(run.places, expected.places) << "split at " << split;
   }
