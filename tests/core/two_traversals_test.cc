@@ -78,7 +78,9 @@ TEST(TwoTraversalsTest, NightLocalisesInDayPlacesWithoutUnderSegmenting) {
   EXPECT_GE(l.granularity.places_per_100_frames, 4.0) << "under-segmented";
   EXPECT_LE(l.granularity.median_frames_per_place, 30.0);
   EXPECT_EQ(p.false_recognitions, 0);
-  if (l.localised > 0) EXPECT_GE(l.precision, 0.9);
+  if (l.localised > 0) {
+    EXPECT_GE(l.precision, 0.9);
+  }
 }
 
 }  // namespace
