@@ -14,6 +14,10 @@ void PipelineOptions::DeriveLengths() {
   } else {
     detector.place_view_begin = 0;
     detector.place_view_length = 0;
+    // The sideways shift slides the gradient block's columns; without the
+    // block the view has none.
+    memory.view_column_length = 0;
+    memory.max_column_shift = 0;
   }
   memory.descriptor_length = detector.place_view_size();
 }
@@ -21,7 +25,6 @@ void PipelineOptions::DeriveLengths() {
 absl::Status PipelineOptions::Validate() const {
   TOPOS_RETURN_IF_ERROR(descriptor.Validate());
   TOPOS_RETURN_IF_ERROR(detector.Validate());
-  TOPOS_RETURN_IF_ERROR(memory.Validate());
   if (detector.descriptor_length != descriptor.descriptor_length()) {
     return absl::InvalidArgumentError(
         absl::StrCat("detector.descriptor_length = ", detector.descriptor_length,
@@ -33,7 +36,8 @@ absl::Status PipelineOptions::Validate() const {
                      " but the detector's place view has ", detector.place_view_size(),
                      " values"));
   }
-  return absl::OkStatus();
+  // After the lengths: a length mismatch is the clearer message.
+  return memory.Validate();
 }
 
 PipelineOptions ThesisPipelineOptions() {

@@ -151,6 +151,13 @@ class CrashLoop {
       context.set_deadline(DeadlineIn(30));
       v1::CreateMapRequest request;
       request.set_map_id(id);
+      // The coherency detector: its places are the walk's places (20
+      // frames, one subplace), so "a learned place's first members are the
+      // frames of the subplace it was learned from" holds exactly. The
+      // view-change detector (the map default) tiles the transitions into
+      // places whose members are more than their subplaces' frames.
+      request.mutable_map()->mutable_config()->mutable_detector()->set_segmentation(
+          v1::SEGMENTATION_COHERENCY);
       v1::Map map;
       const grpc::Status status = stub->CreateMap(&context, request, &map);
       if (!status.ok()) {

@@ -130,8 +130,11 @@ TEST(MetricsEndpointTest, ScrapedMetricsFollowPrometheusConventions) {
   // Enough traffic for every family to have a series: learned places, a
   // recognised revisit (permissive threshold), a bad frame, a duplicate,
   // unary calls with an error, a second robot stream.
+  // The coherency detector: the view-change one (the map default) marks no
+  // frame incoherent, and every status should show up here.
   topos::v1::MapConfig config;
   config.mutable_memory()->set_recognition_threshold(0.3);
+  config.mutable_detector()->set_segmentation(topos::v1::SEGMENTATION_COHERENCY);
   const topos::v1::Map map = CreateTestMap(stub.get(), "metrics", config);
   std::vector<topos::v1::Frame> frames =
       SyntheticRun({0, 1, 2, 0}, 20, 6, map.descriptor_fingerprint());

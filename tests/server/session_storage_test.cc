@@ -2,6 +2,7 @@
 // topos_db_write_bytes_total over real loopback gRPC and a real RocksDB.
 #include <cstdio>
 
+#include "core/pipeline_options.h"
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
@@ -53,9 +54,16 @@ TEST_F(SessionStorageTest, BytesPerFrameDoNotGrowWithTheOpenPlace) {
   const double long_place = BytesPerFrameOfOnePlace("long", 240);
   // Per frame: its place view (756 floats, 3 KB) once with the session and
   // once with the learned place; the whole descriptor (1356 floats, 5.4 KB)
-  // of `previous` inline in every checkpoint, i.e. every 4th frame; plus
-  // small per-frame records.
-  EXPECT_LT(long_place, 4.0 * (2 * kGradientBlockLength + kExtendedDescriptorLength / 4) + 2000);
+  // of `previous` inline in every checkpoint, i.e. every 4th frame; the
+  // view-change detector's frames awaiting a decision (at most
+  // 2 change_window - 1 whole descriptors) inline in every checkpoint too;
+  // plus small per-frame records. Measured 2026-12-18: 14.9 KB per frame of
+  // a 240-frame place (the waiting frames are written again in every
+  // checkpoint; they could be stored once each, as the open place's are).
+  const int waiting = 2 * DefaultPipelineOptions().detector.change_window - 1;
+  EXPECT_LT(long_place, 4.0 * (2 * kGradientBlockLength + kExtendedDescriptorLength / 4 +
+                               waiting * kExtendedDescriptorLength / 4) +
+                            2000);
   EXPECT_LT(long_place, 1.5 * short_place)
       << "bytes per frame grow with the length of the open place";
 }

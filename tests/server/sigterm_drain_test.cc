@@ -70,7 +70,12 @@ TEST_F(SigtermDrainTest, SigtermDrainsStreamsExitsZeroAndLosesNothingAcknowledge
   auto server = StartServer(data_dir);
   ASSERT_NE(server, nullptr);
   auto stub = Connect(server->port());
-  const topos::v1::Map map = CreateTestMap(stub.get(), "drained");
+  // The coherency detector cuts SyntheticRun's places at its transitions,
+  // which this test counts on; the view-change detector (the map default)
+  // decides 2 change_window - 1 frames late and tiles the transitions.
+  topos::v1::MapConfig config;
+  config.mutable_detector()->set_segmentation(topos::v1::SEGMENTATION_COHERENCY);
+  const topos::v1::Map map = CreateTestMap(stub.get(), "drained", config);
   // Two places and the start of a third: the third is open at the SIGTERM.
   const auto all = SyntheticRun({0, 1, 2}, 20, 6, map.descriptor_fingerprint());
   const std::vector<topos::v1::Frame> sent(all.begin(), all.begin() + 60);

@@ -380,8 +380,28 @@ TEST_F(ToposServerTest, ResumedSessionSkipsProcessedFramesAndContinuesThePlace) 
                   event.frame_result().status() == topos::v1::FRAME_STATUS_DUPLICATE;
   }
   EXPECT_EQ(duplicates, 5);
-  // The second place was cut in two streams but is one place.
-  EXPECT_EQ(result.Count(NavigateEvent::kPlaceDetected), 1);
+  // The place open at the cut was cut in two streams but is detected as an
+  // uninterrupted stream of the same frames detects it (whatever the
+  // segmentation makes of the synthetic run): same places, same frames.
+  const topos::v1::Map whole_map = CreateMap("resume-whole");
+  std::vector<topos::v1::Frame> whole_frames =
+      SyntheticRun({0, 1}, 20, 6, whole_map.descriptor_fingerprint());
+  SessionResult whole =
+      RunSession(stub_.get(), OpenFor(whole_map.name(), "robot-w"), whole_frames);
+  ASSERT_TRUE(whole.status.ok()) << whole.status.error_message();
+  auto places_after_cut = [cut](const SessionResult& run) {
+    std::vector<std::pair<uint64_t, uint64_t>> ranges;
+    for (const auto& event : run.events) {
+      if (event.has_place_detected() && event.place_detected().last_sequence_number() > cut) {
+        ranges.emplace_back(event.place_detected().first_sequence_number(),
+                            event.place_detected().last_sequence_number());
+      }
+    }
+    return ranges;
+  };
+  ASSERT_FALSE(places_after_cut(whole).empty());
+  EXPECT_EQ(places_after_cut(result), places_after_cut(whole));
+  EXPECT_LE(places_after_cut(result).front().first, cut) << "the open place was continued";
   topos::v1::Map updated;
   ASSERT_TRUE(GetMap(map.name(), &updated).ok());
   EXPECT_EQ(updated.frame_count(), static_cast<int64_t>(frames.size())) << "no frame counted twice";
