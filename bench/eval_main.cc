@@ -112,6 +112,7 @@ struct Args {
   int tau_r_sweep = -1;
   std::string out_dir;
   std::string server, server_map;
+  topos::client::ChannelSecurity server_security;  // --tls-ca etc., with --server
   int max_fine_place_frames = topos::bench::kDefaultMaxFinePlaceFrames;
   std::vector<int> reference_segments = {10};
   // k = 20 chosen on the validation pairs (EVALUATION.md, "Sequence context").
@@ -170,6 +171,19 @@ int Parse(int argc, char** argv, Args* a) {
       ->check(CLI::IsMember({"none", "zscore"}));
   CLI::Option* server = app.add_option("--server", a->server, "replay through a running server");
   app.add_option("--server-map", a->server_map, "map id for --server")->needs(server);
+  app.add_option("--tls-ca", a->server_security.tls_ca, "--server over TLS: the server's CA (PEM)")
+      ->needs(server)
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-cert", a->server_security.tls_cert, "client certificate (PEM), mutual TLS")
+      ->needs(server)
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", a->server_security.tls_key, "key of --tls-cert (PEM)")
+      ->needs(server)
+      ->check(CLI::ExistingFile);
+  app.add_option("--token-file", a->server_security.token_file,
+                 "bearer token for --server (first line; else $TOPOS_TOKEN)")
+      ->needs(server)
+      ->check(CLI::ExistingFile);
   app.add_option("--max-fine-place-frames", a->max_fine_place_frames,
                  "largest place that localises finely (default 50)")
       ->check(CLI::PositiveNumber);
@@ -347,6 +361,7 @@ absl::Status Run(const Args& a) {
   } else {
     topos::bench::ServerReplayOptions server;
     server.target = a.server;
+    server.security = a.server_security;
     server.map_id = a.server_map.empty()
                         ? absl::StrCat("eval-", static_cast<int64_t>(std::time(nullptr)), "-",
                                        static_cast<int64_t>(getpid()))

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "client/channel_security.h"
 
 namespace topos::client {
 
@@ -50,8 +51,11 @@ struct ClientOptions {
   // many are unacknowledged. Sent to the server in OpenSession, which then
   // acknowledges at least every half window.
   int max_unacknowledged_frames = 256;
-  // Metadata added to every call (credentials, routing headers).
+  // Metadata added to every call (routing headers, tracing).
   std::vector<std::pair<std::string, std::string>> metadata;
+  // TLS (server CA, client certificate) and the bearer token of every
+  // channel; the default is plaintext without a token (loopback).
+  ChannelSecurity security;
 
   // INVALID_ARGUMENT naming the first bad field.
   absl::Status Validate() const;

@@ -38,7 +38,8 @@ class MapWatch;
 
 class NavigationClient {
  public:
-  // Connects (lazily) to `target`, e.g. "127.0.0.1:50051". Plaintext.
+  // Connects (lazily) to `target`, e.g. "127.0.0.1:50051"; plaintext unless
+  // options.security names a CA (TLS) and/or a token.
   static absl::StatusOr<std::unique_ptr<NavigationClient>> Create(const std::string& target,
                                                                   ClientOptions options = {});
   // The same with addresses to fail over to, in order of preference.

@@ -42,7 +42,10 @@ absl::StatusOr<std::unique_ptr<ServerChannels>> ServerChannels::Create(
     if (target.empty()) return absl::InvalidArgumentError("empty server address");
     auto endpoint = std::make_unique<Endpoint>();
     endpoint->target = target;
-    endpoint->channel = grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+    absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+        CreateSecureChannel(target, options.security, args);
+    if (!channel.ok()) return channel.status();
+    endpoint->channel = *std::move(channel);
     endpoint->topos = v1::Topos::NewStub(endpoint->channel);
     endpoint->health = grpc::health::v1::Health::NewStub(endpoint->channel);
     endpoints.push_back(std::move(endpoint));

@@ -37,7 +37,9 @@ class ServerChannels {
     std::unique_ptr<grpc::health::v1::Health::Stub> health;
   };
 
-  // INVALID_ARGUMENT for an empty list or an empty address.
+  // INVALID_ARGUMENT for an empty list, an empty address or inconsistent
+  // security options; NOT_FOUND for an unreadable certificate, key or token
+  // file (client/channel_security.h).
   static absl::StatusOr<std::unique_ptr<ServerChannels>> Create(
       const std::vector<std::string>& targets, const ClientOptions& options);
 

@@ -70,7 +70,11 @@ absl::StatusOr<EvaluationReport> RunServerEvaluation(const std::vector<Traversal
   const int first_revisit = static_cast<int>(learn.size());
 
   TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<client::NavigationClient> client,
-                         client::NavigationClient::Create(options.target));
+                         client::NavigationClient::Create(options.target, [&] {
+                           client::ClientOptions client_options;
+                           client_options.security = options.security;
+                           return client_options;
+                         }()));
   absl::StatusOr<v1::Map> got = client->GetOrCreateMap(options.map_id, options.config);
   if (!got.ok()) {
     return absl::Status(got.status().code(),

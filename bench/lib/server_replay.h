@@ -34,12 +34,14 @@
 #include "absl/status/statusor.h"
 #include "bench/lib/evaluation.h"
 #include "bench/lib/localisation_metrics.h"
+#include "client/channel_security.h"
 #include "topos/v1/map.pb.h"
 
 namespace topos::bench {
 
 struct ServerReplayOptions {
   std::string target;  // host:port
+  client::ChannelSecurity security;  // TLS and token; default plaintext
   std::string map_id;  // [a-z][a-z0-9-]{0,62}, a map that does not exist yet
   topos::v1::MapConfig config;
   // Names for the report (the map's resolved settings).

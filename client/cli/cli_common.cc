@@ -68,6 +68,7 @@ absl::StatusOr<std::unique_ptr<NavigationClient>> MakeClient(const GlobalOptions
       std::chrono::milliseconds(static_cast<int64_t>(global.timeout_seconds * 1000));
   options.connect_timeout =
       std::chrono::milliseconds(static_cast<int64_t>(global.connect_timeout_seconds * 1000));
+  options.security = global.security;
   return NavigationClient::Create(global.servers, options);
 }
 

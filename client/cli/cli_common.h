@@ -56,6 +56,8 @@ struct GlobalOptions {
   bool json = false;                   // one JSON object per line
   bool verbose = false;                // frame lines too
   bool quiet = false;                  // no progress bar, no summary
+  // --tls-ca, --tls-cert, --tls-key, --token-file (and $TOPOS_TOKEN).
+  ChannelSecurity security;
   // Whether progress may be drawn (stderr is a terminal, not quiet/json).
   bool progress() const;
 };

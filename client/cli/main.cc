@@ -33,6 +33,18 @@ int main(int argc, char** argv) {
                  "How long to try each address, seconds")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  app.add_option("--tls-ca", global.security.tls_ca,
+                 "PEM CA that signed the server's certificate: talk TLS (default: plaintext)")
+      ->envname("TOPOS_TLS_CA")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-cert", global.security.tls_cert,
+                 "PEM client certificate, for servers that ask for one (mutual TLS)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", global.security.tls_key, "PEM key of --tls-cert")
+      ->check(CLI::ExistingFile);
+  app.add_option("--token-file", global.security.token_file,
+                 "File whose first line is the bearer token (else $TOPOS_TOKEN)")
+      ->check(CLI::ExistingFile);
   app.add_flag("--json", global.json, "One JSON object per line (protobuf JSON mapping)");
   app.add_flag("-v,--verbose", global.verbose, "Also print every frame's result");
   app.add_flag("-q,--quiet", global.quiet, "No progress bar and no summary");
@@ -53,7 +65,10 @@ int main(int argc, char** argv) {
     const std::string arg = argv[i];
     if (arg == "--") break;
     if (arg[0] == '-') {
-      if (arg == "--server" || arg == "--timeout" || arg == "--connect-timeout") ++i;
+      if (arg == "--server" || arg == "--timeout" || arg == "--connect-timeout" ||
+          arg == "--tls-ca" || arg == "--tls-cert" || arg == "--tls-key" || arg == "--token-file") {
+        ++i;
+      }
       continue;
     }
     if (std::find(commands.begin(), commands.end(), arg) == commands.end()) {

@@ -11,26 +11,14 @@
 #include <thread>
 
 #include "client/navigation_client.h"
-#include "core/frame_features.h"
 #include "gtest/gtest.h"
 #include "tests/client/cli_fixture.h"
 #include "tests/scripting/server_process.h"
+#include "tests/support/descriptor_frames.h"
 #include "tests/support/test_data.h"
 
 namespace topos::client {
 namespace {
-
-v1::Frame DescriptorFrame(uint64_t sequence, uint64_t fingerprint) {
-  v1::Frame frame;
-  frame.set_sequence_number(sequence);
-  v1::Descriptor* d = frame.mutable_precomputed_descriptor();
-  for (int i = 0; i < kExtendedDescriptorLength; ++i) d->add_values(1.0f + 0.001f * (i % 7));
-  d->set_config_fingerprint(fingerprint);
-  d->set_value_mean(0.5f);
-  d->set_value_variance(0.05f);
-  d->set_has_hue(true);
-  return frame;
-}
 
 class FrameFeedTest : public ::testing::Test {
  protected:
@@ -78,7 +66,7 @@ TEST_F(FrameFeedTest, DropOldestNeverBlocksTheCamera) {
   constexpr int kFrames = 200;
   auto pushed = std::async(std::launch::async, [&] {
     for (int i = 1; i <= kFrames; ++i) {
-      absl::Status s = (*feed)->Push(DescriptorFrame(i, fingerprint_));
+      absl::Status s = (*feed)->Push(testing::ConstantDescriptorFrame(i, fingerprint_));
       if (!s.ok()) return s;
     }
     return absl::OkStatus();
@@ -107,7 +95,7 @@ TEST_F(FrameFeedTest, BlockWaitsForRoomAndDropsNothing) {
   std::atomic<int> pushes{0};
   auto pushed = std::async(std::launch::async, [&] {
     for (int i = 1; i <= kFrames; ++i) {
-      absl::Status s = (*feed)->Push(DescriptorFrame(i, fingerprint_));
+      absl::Status s = (*feed)->Push(testing::ConstantDescriptorFrame(i, fingerprint_));
       if (!s.ok()) return s;
       ++pushes;
     }
@@ -133,14 +121,16 @@ TEST_F(FrameFeedTest, AStalledStreamReconnects) {
   options.stall_timeout = std::chrono::milliseconds(1000);
   options.connect_timeout = std::chrono::milliseconds(500);
   auto stream = OpenStream("stall", options);
-  for (int i = 1; i <= 4; ++i) ASSERT_TRUE(stream->Send(DescriptorFrame(i, fingerprint_)).ok());
+  for (int i = 1; i <= 4; ++i)
+    ASSERT_TRUE(stream->Send(testing::ConstantDescriptorFrame(i, fingerprint_)).ok());
   server_->Signal(SIGSTOP);
   std::thread thaw([this] {
     std::this_thread::sleep_for(std::chrono::milliseconds(2500));
     server_->Signal(SIGCONT);
   });
   absl::Status s = absl::OkStatus();
-  for (int i = 5; i <= 30 && s.ok(); ++i) s = stream->Send(DescriptorFrame(i, fingerprint_));
+  for (int i = 5; i <= 30 && s.ok(); ++i)
+    s = stream->Send(testing::ConstantDescriptorFrame(i, fingerprint_));
   thaw.join();
   ASSERT_TRUE(s.ok()) << s;
   ASSERT_TRUE(stream->Finish().ok());
@@ -160,7 +150,8 @@ TEST_F(FrameFeedTest, FailsOverToTheNextAddress) {
   auto stream = (*client)->OpenSession("failover", "r", nullptr);
   ASSERT_TRUE(stream.ok()) << stream.status();
   EXPECT_EQ((*stream)->server(), server_->target());
-  ASSERT_TRUE((*stream)->Send(DescriptorFrame(1, map->descriptor_fingerprint())).ok());
+  ASSERT_TRUE(
+      (*stream)->Send(testing::ConstantDescriptorFrame(1, map->descriptor_fingerprint())).ok());
   ASSERT_TRUE((*stream)->Finish().ok());
   // Only dead addresses: UNAVAILABLE naming them.
   auto unreachable = NavigationClient::Create({dead}, options);

@@ -8,26 +8,13 @@
 #include <future>
 #include <string>
 
-#include "core/frame_features.h"
 #include "gtest/gtest.h"
 #include "tests/scripting/server_process.h"
+#include "tests/support/descriptor_frames.h"
 #include "tests/support/test_data.h"
 
 namespace topos::client {
 namespace {
-
-// A precomputed-descriptor frame the map accepts.
-v1::Frame DescriptorFrame(uint64_t sequence, uint64_t fingerprint, float level) {
-  v1::Frame frame;
-  frame.set_sequence_number(sequence);
-  v1::Descriptor* d = frame.mutable_precomputed_descriptor();
-  for (int i = 0; i < kExtendedDescriptorLength; ++i) d->add_values(level + 0.001f * (i % 7));
-  d->set_config_fingerprint(fingerprint);
-  d->set_value_mean(0.5f);
-  d->set_value_variance(0.05f);
-  d->set_has_hue(true);
-  return frame;
-}
 
 class NavigationClientTest : public ::testing::Test {
  protected:
@@ -61,7 +48,9 @@ TEST_F(NavigationClientTest, StreamsFramesAndEveryOneIsAcknowledged) {
   EXPECT_FALSE((*session)->resume_token().empty());
   constexpr int kFrames = 40;
   for (int i = 1; i <= kFrames; ++i) {
-    ASSERT_TRUE((*session)->Send(DescriptorFrame(i, map->descriptor_fingerprint(), 1.0f)).ok());
+    ASSERT_TRUE((*session)
+                    ->Send(testing::ConstantDescriptorFrame(i, map->descriptor_fingerprint(), 1.0f))
+                    .ok());
   }
   ASSERT_TRUE((*session)->Finish().ok());
   EXPECT_EQ(results.load(), kFrames);
@@ -126,7 +115,8 @@ TEST_F(NavigationClientTest, AnyWindowSizeStreamsWithoutStalling) {
     constexpr int kFrames = 40;
     auto streamed = std::async(std::launch::async, [&] {
       for (int i = 1; i <= kFrames; ++i) {
-        absl::Status s = (*session)->Send(DescriptorFrame(i, map->descriptor_fingerprint(), 1.0f));
+        absl::Status s = (*session)->Send(
+            testing::ConstantDescriptorFrame(i, map->descriptor_fingerprint(), 1.0f));
         if (!s.ok()) return s;
       }
       return (*session)->Finish();
@@ -152,12 +142,15 @@ TEST_F(NavigationClientTest, GivesUpWhenTheServerIsGoneForGood) {
   ASSERT_TRUE(map.ok()) << map.status();
   auto session = (*client)->OpenSession("bridge", "robot-1", nullptr);
   ASSERT_TRUE(session.ok()) << session.status();
-  ASSERT_TRUE((*session)->Send(DescriptorFrame(1, map->descriptor_fingerprint(), 1.0f)).ok());
+  ASSERT_TRUE((*session)
+                  ->Send(testing::ConstantDescriptorFrame(1, map->descriptor_fingerprint(), 1.0f))
+                  .ok());
   server_->KillAndWait(SIGKILL);
 
   absl::Status status;
   for (uint64_t seq = 2; seq < 100 && status.ok(); ++seq) {
-    status = (*session)->Send(DescriptorFrame(seq, map->descriptor_fingerprint(), 1.0f));
+    status = (*session)->Send(
+        testing::ConstantDescriptorFrame(seq, map->descriptor_fingerprint(), 1.0f));
   }
   if (status.ok()) status = (*session)->Finish();
   EXPECT_FALSE(status.ok());

@@ -29,13 +29,13 @@ BINARY_DIR = os.environ.get("TOPOS_BINARY_DIR", "build")
 
 
 class Server:
-    """topos-server on 127.0.0.1:0 with a fresh data directory."""
+    """topos-server on 127.0.0.1:0 with a fresh data directory (and `flags`)."""
 
-    def __init__(self):
-        self.dir = tempfile.mkdtemp(prefix="topos-py-")
+    def __init__(self, flags=(), directory=None):
+        self.dir = directory or tempfile.mkdtemp(prefix="topos-py-")
         self.process = subprocess.Popen(
             [os.path.join(BINARY_DIR, "bin", "topos-server"), "--listen", "127.0.0.1:0",
-             "--data-dir", os.path.join(self.dir, "db"), "--worker-threads", "2"],
+             "--data-dir", os.path.join(self.dir, "db"), "--worker-threads", "2", *flags],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         for line in self.process.stdout:
             match = re.search(r"listening on port (\d+)", line)
@@ -156,6 +156,109 @@ class ToposClientTest(unittest.TestCase):
                 nowhere.health()
             self.assertIn(down.exception.code,
                           (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.DEADLINE_EXCEEDED))
+
+
+def openssl(*args, cwd):
+    subprocess.run(["openssl", *args], cwd=cwd, check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
+
+
+def make_tls_files(directory):
+    """A throw-away CA and a server certificate for localhost/127.0.0.1."""
+    openssl("req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes",
+            "-keyout", "ca.key", "-out", "ca.pem", "-days", "2", "-subj", "/CN=Python Test CA",
+            cwd=directory)
+    openssl("req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes",
+            "-keyout", "server.key", "-out", "server.csr", "-subj", "/CN=localhost",
+            cwd=directory)
+    with open(os.path.join(directory, "san.cnf"), "w") as f:
+        f.write("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
+    openssl("x509", "-req", "-in", "server.csr", "-CA", "ca.pem", "-CAkey", "ca.key",
+            "-CAcreateserial", "-out", "server.pem", "-days", "2", "-extfile", "san.cnf",
+            cwd=directory)
+
+
+def make_token(principal, role, directory):
+    """A token made by topos-token, and its principal for the credentials file."""
+    made = subprocess.run([os.path.join(BINARY_DIR, "bin", "topos-token"), principal],
+                          check=True, capture_output=True, text=True)
+    token = made.stdout.strip()
+    entry = made.stderr.strip()
+    path = os.path.join(directory, principal + ".token")
+    with open(path, "w") as f:
+        f.write(token + "\n")
+    text = f'principal {{ name: "{principal}" {entry} grant {{ maps: "*" role: {role} }} }}\n'
+    return token, path, text
+
+
+@unittest.skipIf(shutil.which("openssl") is None, "openssl is not installed")
+class SecuredServerTest(unittest.TestCase):
+    """TLS and bearer tokens: tls_ca, token_file, token and $TOPOS_TOKEN."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = tempfile.mkdtemp(prefix="topos-py-tls-")
+        make_tls_files(cls.dir)
+        cls.admin, cls.admin_file, admin_text = make_token("admin", "ROLE_ADMIN", cls.dir)
+        cls.reader, cls.reader_file, reader_text = make_token("reader", "ROLE_READ", cls.dir)
+        credentials = os.path.join(cls.dir, "credentials.textproto")
+        with open(credentials, "w") as f:
+            f.write(admin_text + reader_text)
+        cls.server = Server(["--tls-cert", os.path.join(cls.dir, "server.pem"),
+                             "--tls-key", os.path.join(cls.dir, "server.key"),
+                             "--credentials-file", credentials], directory=cls.dir)
+        cls.target = "localhost:" + cls.server.target.rsplit(":", 1)[1]
+        cls.ca = os.path.join(cls.dir, "ca.pem")
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.stop()
+
+    def test_token_file_and_token_over_tls(self):
+        with topos.Client(self.target, tls_ca=self.ca, token_file=self.admin_file) as admin:
+            self.assertEqual(admin.create_map("secured").name, "maps/secured")
+        with topos.Client(self.target, tls_ca=self.ca, token=self.reader) as reader:
+            self.assertIn("maps/secured", [m.name for m in reader.list_maps()])
+            with self.assertRaises(topos.Error) as denied:
+                reader.delete_map("secured")
+            self.assertEqual(denied.exception.code, grpc.StatusCode.PERMISSION_DENIED)
+            self.assertNotIn(self.reader, denied.exception.details)
+
+    def test_token_from_the_environment(self):
+        os.environ["TOPOS_TOKEN"] = self.reader
+        try:
+            with topos.Client(self.target, tls_ca=self.ca) as reader:
+                reader.list_maps()
+        finally:
+            del os.environ["TOPOS_TOKEN"]
+
+    def test_no_token_or_a_wrong_one_is_unauthenticated(self):
+        for token in (None, self.admin + "x"):
+            with topos.Client(self.target, tls_ca=self.ca, token=token) as client:
+                with self.assertRaises(topos.Error) as refused:
+                    client.list_maps()
+                self.assertEqual(refused.exception.code, grpc.StatusCode.UNAUTHENTICATED)
+
+    def test_navigate_carries_the_token(self):
+        with topos.Client(self.target, tls_ca=self.ca, token_file=self.admin_file) as admin:
+            admin.get_or_create_map("secured-walk")
+            with admin.session("secured-walk", robot_id="py-tls", window=4) as session:
+                for frame in textured_frames(20, seed=5):
+                    session.send(frame)
+            results = [e for e in session.events() if e.HasField("frame_result")]
+            self.assertEqual(len(results), 20)
+        with topos.Client(self.target, tls_ca=self.ca, token_file=self.reader_file) as reader:
+            with self.assertRaises(topos.Error) as denied:
+                reader.session("secured-walk", robot_id="py-r")
+            self.assertEqual(denied.exception.code, grpc.StatusCode.PERMISSION_DENIED)
+
+    def test_bad_settings_are_value_errors(self):
+        with self.assertRaises(ValueError):
+            topos.Client(self.target, tls_ca=os.path.join(self.dir, "missing.pem"))
+        with self.assertRaises(ValueError):
+            topos.Client(self.target, tls_ca=self.ca, tls_cert=self.ca)
+        with self.assertRaises(ValueError):
+            topos.Client(self.target, token="a", token_file=self.admin_file)
 
 
 if __name__ == "__main__":

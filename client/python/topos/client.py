@@ -6,6 +6,7 @@ Every call carries a deadline (`timeout` seconds) and the map routing header
 one channel, gRPC's stubs are thread-safe.
 """
 
+import os
 import uuid
 
 import grpc
@@ -81,10 +82,39 @@ def _varint(data, pos):
             return value, pos
 
 
+def _read(path, what):
+    try:
+        with open(path, "rb") as f:
+            return f.read()
+    except OSError as e:
+        raise ValueError(f"{what}: cannot read {path}: {e.strerror}") from None
+
+
+def _token(token, token_file):
+    if token and token_file:
+        raise ValueError("give token or token_file, not both")
+    if token_file:
+        token = _read(token_file, "token_file").decode("ascii", "replace").split("\n")[0]
+    elif not token:
+        token = os.environ.get("TOPOS_TOKEN", "")
+    token = token.strip()
+    if any(not 0x21 <= ord(c) <= 0x7E for c in token):
+        raise ValueError("the token is not printable ASCII")
+    return token
+
+
 class Client:
     """A connection to one Topos server."""
 
-    def __init__(self, target, timeout=10.0, metadata=()):
+    def __init__(self, target, timeout=10.0, metadata=(), tls_ca=None, tls_cert=None,
+                 tls_key=None, token=None, token_file=None):
+        """`tls_ca` (a PEM file: the CA that signed the server's certificate)
+        makes the channel TLS; `tls_cert`/`tls_key` add a client certificate
+        for servers that ask for one. The bearer token is `token`, else the
+        first line of `token_file`, else $TOPOS_TOKEN, sent as
+        "authorization: Bearer" metadata on every call. Without tls_ca it
+        travels in the clear: only for loopback or a network the server was
+        told to trust (--allow-insecure)."""
         options = [
             # Robots on Wi-Fi: notice a dead link within 20 s; the server
             # accepts pings 10 s apart or more.
@@ -97,7 +127,22 @@ class Client:
         self.target = target
         self.timeout = timeout
         self._metadata = tuple(metadata)
-        self._channel = grpc.insecure_channel(target, options=options)
+        token = _token(token, token_file)
+        if token:
+            # After the caller's metadata, so a routing header never hides it.
+            self._metadata = self._metadata + (("authorization", "Bearer " + token),)
+        if tls_ca:
+            if (tls_cert is None) != (tls_key is None):
+                raise ValueError("tls_cert and tls_key go together")
+            credentials = grpc.ssl_channel_credentials(
+                root_certificates=_read(tls_ca, "tls_ca"),
+                private_key=_read(tls_key, "tls_key") if tls_key else None,
+                certificate_chain=_read(tls_cert, "tls_cert") if tls_cert else None)
+            self._channel = grpc.secure_channel(target, credentials, options=options)
+        else:
+            if tls_cert or tls_key:
+                raise ValueError("tls_cert needs tls_ca (the server's CA)")
+            self._channel = grpc.insecure_channel(target, options=options)
         self._stub = topos_service_pb2_grpc.ToposStub(self._channel)
 
     def close(self):
