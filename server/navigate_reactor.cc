@@ -31,9 +31,23 @@ NavigateReactor::NavigateReactor(ServiceEnv* env, grpc::CallbackServerContext* c
                              absl::StrCat("the server has its maximum of ",
                                           env_->limits.max_streams, " streams open")),
                 &actions);
+    } else if (const std::string waiter = UnopenedKey(*caller);
+               !env_->slots.AcquireUnopened(waiter)) {
+      env_->slots.ReleaseStream();
+      EndLocked(grpc::Status(
+                    grpc::StatusCode::RESOURCE_EXHAUSTED,
+                    absl::StrCat(waiter, " has its maximum of ", env_->limits.max_unopened_streams,
+                                 " Navigate streams that have not sent `open` "
+                                 "(max_unopened_streams)")),
+                &actions);
     } else {
       holds_stream_slot_ = true;
+      unopened_slot_ = UnopenedKey(*caller);
+      const absl::Time now = absl::Now();
+      open_deadline_ = now + env_->limits.open_session_timeout;
+      last_progress_ = now;
       actions.start_read = true;
+      TimerLocked(&actions);
     }
   }
   Run(std::move(actions));
@@ -43,8 +57,120 @@ void NavigateReactor::Run(ReactorActions actions) {
   if (actions.start_read) StartRead(&read_buffer_);
   if (actions.start_write) StartWrite(&write_buffer_);
   if (actions.start_work) env_->pool->Submit([this] { Work(); });
+  if (actions.arm_timer.has_value() || actions.cancel_timer) {
+    ReactorActions timer;
+    timer.arm_timer = actions.arm_timer;
+    timer.cancel_timer = actions.cancel_timer;
+    std::optional<grpc::Status> finish = RunTimer(std::move(timer));
+    // RunTimer's Finish excludes one here (timer_busy_ was set).
+    if (finish.has_value()) actions.finish = std::move(finish);
+  }
+  if (actions.cancel_call) context_->TryCancel();
   // Last: Finish may run OnDone, which deletes this.
   if (actions.finish.has_value()) Finish(rpc_timer_.Record(*actions.finish));
+}
+
+std::optional<grpc::Status> NavigateReactor::RunTimer(ReactorActions actions) {
+  while (actions.arm_timer.has_value() || actions.cancel_timer) {
+    if (actions.arm_timer.has_value()) {
+      // A new alarm each time: the previous one's callback may be the code
+      // that is running now.
+      timer_ = std::make_unique<grpc::Alarm>();
+      timer_->Set(absl::ToChronoTime(*actions.arm_timer), [this](bool fired) { OnTimer(fired); });
+    } else {
+      timer_->Cancel();  // OnTimer(false) follows
+    }
+    ReactorActions next;
+    {
+      absl::MutexLock lock(&mutex_);
+      timer_busy_ = false;
+      FinishLocked(&next);  // decides the timer first
+    }
+    if (next.finish.has_value()) return next.finish;
+    actions = std::move(next);
+  }
+  return std::nullopt;
+}
+
+void NavigateReactor::TimerLocked(ReactorActions* actions) {
+  if (timer_busy_) return;
+  if (phase_ < Phase::kEnding) {
+    if (timer_stopped_) return;
+    const absl::Time deadline = phase_ == Phase::kAwaitingOpen
+                                    ? open_deadline_
+                                    : last_progress_ + env_->limits.idle_session_timeout;
+    if (timer_pending_) {
+      // Armed for a later deadline (the open one, when the idle budget is
+      // shorter): cancel; OnTimer arms again.
+      if (deadline < timer_deadline_ && !timer_cancelled_) {
+        timer_cancelled_ = true;
+        timer_busy_ = true;
+        actions->cancel_timer = true;
+      }
+      return;
+    }
+    if (deadline == absl::InfiniteFuture()) return;
+    timer_pending_ = true;
+    timer_busy_ = true;
+    timer_deadline_ = deadline;
+    actions->arm_timer = deadline;
+  } else if (timer_pending_ && !timer_cancelled_) {
+    timer_cancelled_ = true;
+    timer_busy_ = true;
+    actions->cancel_timer = true;
+  }
+}
+
+void NavigateReactor::OnTimer(bool fired) {
+  ReactorActions actions;
+  {
+    absl::MutexLock lock(&mutex_);
+    // Not fired and not cancelled by us: gRPC is shutting its timers down.
+    if (!fired && !timer_cancelled_) timer_stopped_ = true;
+    timer_pending_ = false;
+    timer_cancelled_ = false;
+    const absl::Time now = absl::Now();
+    if (!fired || phase_ >= Phase::kEnding) {
+      // Cancelled, or the stream ends anyway.
+    } else if (phase_ == Phase::kAwaitingOpen && now >= open_deadline_) {
+      EndLocked(grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                             absl::StrCat("open: no OpenSession within ",
+                                          absl::FormatDuration(env_->limits.open_session_timeout),
+                                          "; the first NavigateRequest must carry `open` "
+                                          "(open_session_timeout_ms)")),
+                &actions);
+    } else if (phase_ > Phase::kAwaitingOpen && !worker_scheduled_ &&
+               now - last_progress_ >= env_->limits.idle_session_timeout) {
+      // (A stream whose requests are being handled is not idle.)
+      EndLocked(grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                             absl::StrCat("the stream was idle (no request read, no event "
+                                          "written) for ",
+                                          absl::FormatDuration(env_->limits.idle_session_timeout),
+                                          " (idle_session_timeout_ms); the session is stored: "
+                                          "resume it with its resume_token")),
+                &actions);
+      // A write pending all this time: the client does not read. Its events
+      // are dropped and the call cancelled, or it would never finish.
+      if (write_in_flight_) actions.cancel_call = true;
+    } else if (worker_scheduled_) {
+      last_progress_ = now;
+    }
+    FinishLocked(&actions);  // re-arms for the next deadline, if any
+  }
+  Run(std::move(actions));
+}
+
+std::string NavigateReactor::UnopenedKey(const Caller& caller) const {
+  // Under open access every caller is "anonymous", robots included: the
+  // connection is what tells a flood from the fleet.
+  if (env_->access->open()) return absl::StrCat("connection ", context_->peer());
+  return absl::StrCat("caller ", caller.name);
+}
+
+void NavigateReactor::ReleaseUnopenedLocked() {
+  if (unopened_slot_.empty()) return;
+  env_->slots.ReleaseUnopened(unopened_slot_);
+  unopened_slot_.clear();
 }
 
 void NavigateReactor::AdvanceLocked(Phase to) {
@@ -66,6 +192,10 @@ void NavigateReactor::WriteLocked(ReactorActions* actions) {
 }
 
 void NavigateReactor::FinishLocked(ReactorActions* actions) {
+  TimerLocked(actions);
+  // A timer set or cancelling, or its callback still to come, may touch
+  // this.
+  if (timer_pending_ || timer_busy_) return;
   // A worker task that is queued or running may still touch this (it is
   // also what moves kEnding to kClosed).
   if (phase_ < Phase::kEnding || phase_ == Phase::kFinished) return;
@@ -77,6 +207,7 @@ void NavigateReactor::FinishLocked(ReactorActions* actions) {
 }
 
 void NavigateReactor::EndLocked(grpc::Status status, ReactorActions* actions) {
+  ReleaseUnopenedLocked();  // before the client can see the status
   if (phase_ < Phase::kEnding) {
     end_status_ = std::move(status);
     phase_ = Phase::kEnding;
@@ -89,11 +220,14 @@ void NavigateReactor::OnReadDone(bool ok) {
   ReactorActions actions;
   {
     absl::MutexLock lock(&mutex_);
+    ReleaseUnopenedLocked();  // its first message arrived, or never will
+    if (ok) last_progress_ = absl::Now();
     if (!ok) {
       // The client half-closed, or the call ended (cancelled, connection
       // lost, server shutdown): a read fails either way. Only a half-close
-      // may close the robot's open place as at the end of a run; a call
-      // that ended keeps it for the resume.
+      // may close the robot's open place as at the end of a run, and only
+      // kConfirmingHalfClose tells the two apart; a call that ended keeps
+      // the place for the resume.
       AdvanceLocked(Phase::kInputDone);
       if (context_->IsCancelled()) cancelled_ = true;
       ScheduleLocked(&actions);
@@ -108,6 +242,7 @@ void NavigateReactor::OnReadDone(bool ok) {
       // The robot's stream slot is claimed by the worker once the header is
       // validated (OpenSession), never here on unchecked input.
       AdvanceLocked(Phase::kStreaming);
+      TimerLocked(&actions);  // the idle deadline may come before the open one
       inbox_.push_back(std::move(read_buffer_));
       read_buffer_.Clear();
       env_->metrics->stream_queue_depth().Increment();
@@ -128,6 +263,7 @@ void NavigateReactor::OnWriteDone(bool ok) {
   {
     absl::MutexLock lock(&mutex_);
     write_in_flight_ = false;
+    if (ok) last_progress_ = absl::Now();
     if (!ok) {
       // The client is gone; treat as a cancel.
       cancelled_ = true;
@@ -171,6 +307,7 @@ void NavigateReactor::OnDone() {
     absl::MutexLock lock(&mutex_);
     env_->metrics->stream_queue_depth().Decrement(static_cast<double>(inbox_.size()));
     if (!robot_slot_.empty()) env_->slots.ReleaseRobot(robot_slot_);
+    ReleaseUnopenedLocked();
   }
   if (holds_stream_slot_) env_->slots.ReleaseStream();
   rpc_timer_.Observe(env_->metrics);  // before the stream stops counting as active
@@ -245,6 +382,9 @@ void NavigateReactor::Work() {
   while (true) {
     // What to do next, decided under the lock.
     std::optional<topos::v1::NavigateRequest> request;
+    // Store the session keeping its open place and acknowledge it: the
+    // write that proves a half-close (kConfirmingHalfClose).
+    bool probe = false;
     bool close = false;
     bool close_open_place = false;
     bool idle = false;
@@ -261,12 +401,24 @@ void NavigateReactor::Work() {
           reads_paused_ = false;
           actions.start_read = true;
         }
-      } else if ((phase_ == Phase::kInputDone && inbox_.empty()) || phase_ == Phase::kEnding) {
-        close = true;
+      } else if (phase_ == Phase::kInputDone && inbox_.empty()) {
         // IsCancelled again: the cancel may have become known since the
-        // failed read.
-        close_open_place =
-            !cancelled_ && phase_ == Phase::kInputDone && !context_->IsCancelled();
+        // failed read. Not cancelled is no proof, though: the probe is.
+        if (!cancelled_ && !context_->IsCancelled() && session_ != nullptr &&
+            session_->has_unfinished_run()) {
+          probe = true;
+          AdvanceLocked(Phase::kConfirmingHalfClose);
+        } else {
+          close = true;  // nothing to close, or the call is gone
+        }
+      } else if (phase_ == Phase::kConfirmingHalfClose && half_close_probe_queued_ &&
+                 outbox_.empty() && !write_in_flight_) {
+        // Every event, the probe last, reached the transport: the call is
+        // not cancelled, so the read failed on a half-close.
+        close = true;
+        close_open_place = !cancelled_ && !context_->IsCancelled();
+      } else if (phase_ == Phase::kEnding) {
+        close = true;
       } else {
         // Idle, or paused on a full outbox (OnWriteDone reschedules).
         idle = true;
@@ -282,6 +434,8 @@ void NavigateReactor::Work() {
     absl::Status status;
     if (request.has_value()) {
       status = Handle(*request, &events);
+    } else if (probe) {
+      status = session_->StoreAndAcknowledge(&events);
     } else if (close) {
       if (session_ != nullptr) status = session_->Close(close_open_place, &events);
       session_.reset();  // detaches from the map
@@ -293,6 +447,7 @@ void NavigateReactor::Work() {
       if (!cancelled_) {
         for (auto& event : events) outbox_.push_back(std::move(event));
       }
+      if (probe) half_close_probe_queued_ = true;
       if (!status.ok()) {
         // Drop the live session: the stored state is intact and is what a
         // resume continues from.
@@ -305,6 +460,7 @@ void NavigateReactor::Work() {
         phase_ = Phase::kClosed;
       }
       WriteLocked(&after);
+      TimerLocked(&after);  // cancelled once the session is closed
     }
     // Never a Finish here: worker_scheduled_ is still set.
     Run(std::move(after));

@@ -16,6 +16,26 @@
 // session-level error (unknown map, bad first message, storage failure) ends
 // the stream with its status; per-frame problems are FrameError events.
 //
+// A cancel is not a half-close. Both reach the reactor as a failed read,
+// and gRPC does not promise that IsCancelled() is already true when the
+// read of a cancelled call fails. So before the robot's open place closes
+// as at the end of a run, the session is stored keeping it and an
+// Acknowledgement is written: a write on a call that was cancelled (reset,
+// TCP gone) fails, so only once that write and every event before it went
+// out does the place close (kConfirmingHalfClose). A cancel always leaves
+// the open place in the stored session for the resume.
+//
+// Deadlines (ServiceLimits): the first message must arrive within
+// open_session_timeout, and a stream that reads no request and writes no
+// event for idle_session_timeout ends, both with DEADLINE_EXCEEDED and the
+// session (if any) stored for a resume. Until its first message a stream
+// also holds one of max_unopened_streams slots of its caller (of its
+// connection under open access, where every caller is "anonymous"), so
+// streams that never send a header cannot take every stream slot, nor keep
+// other callers' robots from opening theirs. One grpc::Alarm
+// at a time serves both deadlines (timer_busy_ says which thread may touch
+// it).
+//
 // Thread-safety: gRPC's reactions and the worker task synchronise on
 // mutex_ and decide as server/reactor_actions.h says; the session itself is
 // touched only by the worker task.
@@ -29,11 +49,13 @@
 
 #include <deque>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
+#include "grpcpp/alarm.h"
 #include "grpcpp/grpcpp.h"
 #include "server/reactor_actions.h"
 #include "server/robot_session.h"
@@ -53,24 +75,31 @@ class NavigateReactor final
   void OnWriteDone(bool ok) override;
   void OnCancel() override;
   void OnDone() override;
+  // The timer fired (`fired`) or was cancelled.
+  void OnTimer(bool fired) ABSL_LOCKS_EXCLUDED(mutex_);
 
  private:
   // Where the stream is. It only moves forward (AdvanceLocked), in this
   // order; a new way for a stream to end (a deadline, an idle budget) is one
   // more caller of EndLocked, a new step one more value here.
   enum class Phase {
-    kAwaitingOpen,  // reading; the first message must carry `open`
-    kStreaming,     // reading requests into the inbox
-    kInputDone,     // no more reads (the client half-closed, or a read
-                    // failed): the queued requests are handled, then the
-                    // session closes (with its open place, unless cancelled)
-    kEnding,        // end_status_ is set (cancel, bad first message, client
-                    // gone, refused): queued requests are dropped and the
-                    // session closes keeping its open place for a resume
-    kClosed,        // the session is closed and stored, or was dropped by
-                    // an error (its stored state is what a resume continues
-                    // from): the events left are written, then Finish
-    kFinished,      // Finish called; OnDone follows
+    kAwaitingOpen,         // reading; the first message must carry `open`
+    kStreaming,            // reading requests into the inbox
+    kInputDone,            // no more reads (the client half-closed, or a read
+                           // failed): the queued requests are handled, then the
+                           // session closes (with its open place only by way of
+                           // kConfirmingHalfClose)
+    kConfirmingHalfClose,  // the session is stored keeping its open place
+                           // and acknowledged; once every event is written
+                           // the client provably half-closed (a cancelled
+                           // call's writes fail) and the place closes
+    kEnding,               // end_status_ is set (cancel, bad first message, client
+                           // gone, refused): queued requests are dropped and the
+                           // session closes keeping its open place for a resume
+    kClosed,               // the session is closed and stored, or was dropped by
+                           // an error (its stored state is what a resume continues
+                           // from): the events left are written, then Finish
+    kFinished,             // Finish called; OnDone follows
   };
 
   // Starts what `actions` holds; Finish last (it may delete this).
@@ -88,6 +117,20 @@ class NavigateReactor final
   // reads; the worker closes the session; then FinishLocked.
   void EndLocked(grpc::Status status, ReactorActions* actions)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Brings the timer in line with the phase: armed for the next deadline
+  // while the stream can still expire, cancelled once it is ending. Only
+  // one thread at a time calls into timer_ (timer_busy_); it calls this
+  // again when done.
+  void TimerLocked(ReactorActions* actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Arms or cancels timer_ as `actions` says, then decides again, until
+  // nothing is left to do; returns what that decided to Finish with.
+  std::optional<grpc::Status> RunTimer(ReactorActions actions) ABSL_LOCKS_EXCLUDED(mutex_);
+  // Whose max_unopened_streams this stream counts against: its caller, or
+  // under open access (everyone is "anonymous") its connection.
+  std::string UnopenedKey(const Caller& caller) const;
+  // The first message arrived or the stream ends: the unopened slot is free
+  // again.
+  void ReleaseUnopenedLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   // A credentials reload withdrew the caller's navigate access.
   void Revoke(const absl::Status& why) ABSL_LOCKS_EXCLUDED(mutex_);
 
@@ -107,6 +150,12 @@ class NavigateReactor final
   RpcTimer rpc_timer_{"Navigate"};
   // Set by the constructor before any reaction can run; read-only after.
   bool holds_stream_slot_ = false;
+  absl::Time open_deadline_;
+  // The current alarm. Only the thread that set timer_busy_ creates, sets
+  // or cancels it (and OnDone destroys it), so it needs no lock of its own;
+  // a fired alarm is replaced, never set again, since its callback may
+  // still be returning.
+  std::unique_ptr<grpc::Alarm> timer_;
 
   topos::v1::NavigateRequest read_buffer_;  // owned by the read in flight
   topos::v1::NavigateEvent write_buffer_;   // owned by the write in flight
@@ -122,6 +171,21 @@ class NavigateReactor final
   bool reads_paused_ ABSL_GUARDED_BY(mutex_) = false;
   bool worker_scheduled_ ABSL_GUARDED_BY(mutex_) = false;
   bool write_in_flight_ ABSL_GUARDED_BY(mutex_) = false;
+  // A request was read or an event written (the idle clock).
+  absl::Time last_progress_ ABSL_GUARDED_BY(mutex_);
+  // timer_ is set and its callback has not run yet; for this time.
+  bool timer_pending_ ABSL_GUARDED_BY(mutex_) = false;
+  absl::Time timer_deadline_ ABSL_GUARDED_BY(mutex_);
+  // The pending alarm was cancelled (its callback follows).
+  bool timer_cancelled_ ABSL_GUARDED_BY(mutex_) = false;
+  // A thread is setting or cancelling timer_ outside the mutex.
+  bool timer_busy_ ABSL_GUARDED_BY(mutex_) = false;
+  // gRPC stopped the timer (shutdown): it is not armed again.
+  bool timer_stopped_ ABSL_GUARDED_BY(mutex_) = false;
+  // The UnopenedKey whose slot this stream holds; "" = none.
+  std::string unopened_slot_ ABSL_GUARDED_BY(mutex_);
+  // The session was stored and acknowledged in kConfirmingHalfClose.
+  bool half_close_probe_queued_ ABSL_GUARDED_BY(mutex_) = false;
   std::deque<topos::v1::NavigateRequest> inbox_ ABSL_GUARDED_BY(mutex_);
   std::deque<topos::v1::NavigateEvent> outbox_ ABSL_GUARDED_BY(mutex_);
   // The robot whose stream slot this stream holds; "" = none. Set by the

@@ -5,7 +5,7 @@
 // the reactor's mutex, updates the reactor's state through methods named
 // `...Locked(ReactorActions*)`, which record the gRPC operations that
 // follow, releases the mutex and only then calls the reactor's Run(actions),
-// which starts them in the order read, write, work, Finish.
+// which starts them in the order read, write, work, timer, cancel, Finish.
 //
 // Why after the mutex: Finish may run OnDone, which deletes the reactor, on
 // another thread at once, so Finish must be the last thing a reaction does
@@ -19,6 +19,7 @@
 
 #include <optional>
 
+#include "absl/time/time.h"
 #include "grpcpp/support/status.h"
 
 namespace topos::server {
@@ -28,6 +29,13 @@ struct ReactorActions {
   bool start_write = false;
   // Submit the reactor's worker task to the WorkerPool.
   bool start_work = false;
+  // (Re)arm the reactor's timer to fire at this time, or cancel it (for a
+  // reactor with deadlines: Navigate's open and idle limits).
+  std::optional<absl::Time> arm_timer;
+  bool cancel_timer = false;
+  // Cancel the call (ServerContext::TryCancel): a write the client never
+  // reads then fails, so the reactor can finish.
+  bool cancel_call = false;
   // Finish the call with this status (last).
   std::optional<grpc::Status> finish;
 };

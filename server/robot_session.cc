@@ -279,6 +279,14 @@ absl::Status RobotSession::ProcessFrame(const topos::v1::Frame& frame, const Ima
   return absl::OkStatus();
 }
 
+absl::Status RobotSession::StoreAndAcknowledge(std::vector<topos::v1::NavigateEvent>* events) {
+  if (unsaved_frames_ == 0 && unsaved_refusals_ == 0) {
+    AddAcknowledgement(events);  // the stored state is the current one
+    return absl::OkStatus();
+  }
+  return Checkpoint(/*sync=*/true, events);
+}
+
 absl::Status RobotSession::Close(bool finish_stream,
                                  std::vector<topos::v1::NavigateEvent>* events) {
   if (finish_stream) {

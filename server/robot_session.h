@@ -71,6 +71,14 @@ class RobotSession {
   absl::Status ProcessFrame(const topos::v1::Frame& frame, const ImageDecoder& decoder,
                             std::vector<topos::v1::NavigateEvent>* events);
 
+  // Stores the session keeping its open place (when anything changed since
+  // the last store) and acknowledges it. A non-OK status as ProcessFrame's.
+  absl::Status StoreAndAcknowledge(std::vector<topos::v1::NavigateEvent>* events);
+
+  // The detector took frames that Close(true) would close into a place or
+  // drop: a run is under way.
+  bool has_unfinished_run() const { return detector_.frames_accepted() > 0; }
+
   // The stream ended. `finish_stream` (the client half-closed): the current
   // place closes as at the end of a run; otherwise (cancelled, dropped) the
   // detector is kept as is for a resume. Either way the state is stored.

@@ -121,6 +121,8 @@ std::string ServerUsage() {
          "  [--stream-queue-depth N] [--keepalive-time-ms N] [--keepalive-timeout-ms N]\n"
          "  [--drain-grace-ms N] [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
          "  [--credentials-file FILE] [--allow-insecure] [--min-free-disk-bytes N]\n"
+         "  [--open-session-timeout-ms N] [--idle-session-timeout-ms N|-1]\n"
+         "  [--max-unopened-streams N]\n"
          "Plaintext and open access (no credentials file) are refused on non-loopback\n"
          "addresses unless --allow-insecure. SIGHUP reloads the TLS files and the\n"
          "credentials file.\n"
@@ -181,7 +183,9 @@ absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& con
         {config.stream_queue_depth(), "stream_queue_depth"},
         {config.keepalive_time_ms(), "keepalive_time_ms"},
         {config.keepalive_timeout_ms(), "keepalive_timeout_ms"},
-        {config.drain_grace_ms(), "drain_grace_ms"}}) {
+        {config.drain_grace_ms(), "drain_grace_ms"},
+        {config.open_session_timeout_ms(), "open_session_timeout_ms"},
+        {config.max_unopened_streams(), "max_unopened_streams"}}) {
     if (absl::Status s = positive(value, name); !s.ok()) return s;
   }
   options.worker_threads = config.worker_threads() > 0
@@ -199,6 +203,21 @@ absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& con
   if (config.keepalive_timeout_ms() > 0)
     options.keepalive_timeout_ms = config.keepalive_timeout_ms();
   if (config.drain_grace_ms() > 0) options.drain_grace_ms = config.drain_grace_ms();
+  if (config.open_session_timeout_ms() > 0) {
+    options.limits.open_session_timeout = absl::Milliseconds(config.open_session_timeout_ms());
+  }
+  if (config.idle_session_timeout_ms() < -1) {
+    return absl::InvalidArgumentError("idle_session_timeout_ms must be -1 (never) or more");
+  }
+  if (config.idle_session_timeout_ms() == -1) {
+    options.limits.idle_session_timeout = absl::InfiniteDuration();
+  }
+  if (config.idle_session_timeout_ms() > 0) {
+    options.limits.idle_session_timeout = absl::Milliseconds(config.idle_session_timeout_ms());
+  }
+  if (config.max_unopened_streams() > 0) {
+    options.limits.max_unopened_streams = config.max_unopened_streams();
+  }
   if (config.tls_cert().empty() != config.tls_key().empty()) {
     return absl::InvalidArgumentError("tls_cert and tls_key go together");
   }

@@ -16,19 +16,39 @@ void StreamSlots::ReleaseStream() {
   --streams_;
 }
 
-bool StreamSlots::AcquireRobot(const std::string& robot_id) {
-  absl::MutexLock lock(&mutex_);
-  int& count = robots_[robot_id];
-  if (count >= limits_.max_streams_per_robot) return false;
+bool StreamSlots::AcquireKeyed(std::map<std::string, int>* counts, const std::string& key,
+                               int limit) {
+  int& count = (*counts)[key];
+  if (count >= limit) {
+    if (count == 0) counts->erase(key);
+    return false;
+  }
   ++count;
   return true;
 }
 
+void StreamSlots::ReleaseKeyed(std::map<std::string, int>* counts, const std::string& key) {
+  if (auto it = counts->find(key); it != counts->end() && --it->second <= 0) counts->erase(it);
+}
+
+bool StreamSlots::AcquireRobot(const std::string& robot_id) {
+  absl::MutexLock lock(&mutex_);
+  return AcquireKeyed(&robots_, robot_id, limits_.max_streams_per_robot);
+}
+
 void StreamSlots::ReleaseRobot(const std::string& robot_id) {
   absl::MutexLock lock(&mutex_);
-  if (auto it = robots_.find(robot_id); it != robots_.end() && --it->second <= 0) {
-    robots_.erase(it);
-  }
+  ReleaseKeyed(&robots_, robot_id);
+}
+
+bool StreamSlots::AcquireUnopened(const std::string& waiter) {
+  absl::MutexLock lock(&mutex_);
+  return AcquireKeyed(&unopened_, waiter, limits_.max_unopened_streams);
+}
+
+void StreamSlots::ReleaseUnopened(const std::string& waiter) {
+  absl::MutexLock lock(&mutex_);
+  ReleaseKeyed(&unopened_, waiter);
 }
 
 grpc::Status ToGrpcStatus(const absl::Status& status) {

@@ -14,6 +14,7 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
 #include "server/access_control.h"
 #include "server/image_decoder.h"
 #include "server/map_registry.h"
@@ -32,6 +33,19 @@ struct ServiceLimits {
   int max_streams = 256;
   // Open Navigate streams of one robot id.
   int max_streams_per_robot = 2;
+  // Navigate streams of one caller (server/access_control.h) that have not
+  // sent their first message yet; under open access, where every caller is
+  // "anonymous", of one connection. Such streams have shown no right to any
+  // map, so they may take only this part of max_streams, and one caller's
+  // (connection's) flood leaves the others' robots their slots.
+  int max_unopened_streams = 64;
+  // A Navigate stream whose first message (`open`) has not arrived within
+  // this time ends with DEADLINE_EXCEEDED naming `open`.
+  absl::Duration open_session_timeout = absl::Seconds(10);
+  // A Navigate stream that makes no progress (no request read, no event
+  // written) for this long ends with DEADLINE_EXCEEDED, its session stored
+  // for a resume. absl::InfiniteDuration() = never.
+  absl::Duration idle_session_timeout = absl::Seconds(120);
   // Frames buffered per Navigate stream before it stops reading.
   int stream_queue_depth = 8;
   // Events buffered per stream before its processing pauses (a client that
@@ -59,12 +73,21 @@ class StreamSlots {
   // False when the robot has max_streams_per_robot Navigate streams.
   bool AcquireRobot(const std::string& robot_id);
   void ReleaseRobot(const std::string& robot_id);
+  // False when `waiter` (a caller or connection) has max_unopened_streams
+  // streams that have not sent their first message.
+  bool AcquireUnopened(const std::string& waiter);
+  void ReleaseUnopened(const std::string& waiter);
 
  private:
+  // Acquire/Release of one per-key count.
+  static bool AcquireKeyed(std::map<std::string, int>* counts, const std::string& key, int limit);
+  static void ReleaseKeyed(std::map<std::string, int>* counts, const std::string& key);
+
   const ServiceLimits limits_;
   absl::Mutex mutex_;
   int streams_ ABSL_GUARDED_BY(mutex_) = 0;
   std::map<std::string, int> robots_ ABSL_GUARDED_BY(mutex_);
+  std::map<std::string, int> unopened_ ABSL_GUARDED_BY(mutex_);
 };
 
 struct ServiceEnv {

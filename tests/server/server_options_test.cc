@@ -63,5 +63,29 @@ TEST(ServerOptionsTest, SecurityFlags) {
   EXPECT_FALSE(ToServerOptions(topos::v1::ServerConfig()).value().allow_insecure);
 }
 
+TEST(ServerOptionsTest, StreamDeadlineFlags) {
+  const ServerOptions defaults = ToServerOptions(topos::v1::ServerConfig()).value();
+  EXPECT_EQ(defaults.limits.open_session_timeout, absl::Seconds(10));
+  EXPECT_EQ(defaults.limits.idle_session_timeout, absl::Seconds(120));
+  EXPECT_EQ(defaults.limits.max_unopened_streams, 64);
+  auto flags = ParseServerFlags({"--open-session-timeout-ms", "250", "--idle-session-timeout-ms",
+                                 "1500", "--max-unopened-streams=3"});
+  ASSERT_TRUE(flags.ok()) << flags.status();
+  auto options = ToServerOptions(flags->config);
+  ASSERT_TRUE(options.ok()) << options.status();
+  EXPECT_EQ(options->limits.open_session_timeout, absl::Milliseconds(250));
+  EXPECT_EQ(options->limits.idle_session_timeout, absl::Milliseconds(1500));
+  EXPECT_EQ(options->limits.max_unopened_streams, 3);
+  auto never = ToServerOptions(*ParseServerConfig("idle_session_timeout_ms = -1\n"));
+  ASSERT_TRUE(never.ok()) << never.status();
+  EXPECT_EQ(never->limits.idle_session_timeout, absl::InfiniteDuration());
+  auto bad = ToServerOptions(*ParseServerConfig("idle_session_timeout_ms = -2\n"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("idle_session_timeout_ms"), std::string::npos);
+  auto negative = ToServerOptions(*ParseServerConfig("open_session_timeout_ms = -5\n"));
+  ASSERT_FALSE(negative.ok());
+  EXPECT_NE(negative.status().message().find("open_session_timeout_ms"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace topos::server
