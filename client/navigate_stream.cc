@@ -37,6 +37,9 @@ struct NavigateStream::State {
   std::string session_name ABSL_GUARDED_BY(mu);
   std::string server ABSL_GUARDED_BY(mu);
   uint64_t last_acknowledged ABSL_GUARDED_BY(mu) = 0;
+  // The highest decision_id delivered to on_event: a resume asks for the
+  // decisions above it, and a repeat (at most this) is dropped.
+  uint64_t last_decision_id ABSL_GUARDED_BY(mu) = 0;
   std::deque<v1::Frame> unacknowledged ABSL_GUARDED_BY(mu);
   bool opened ABSL_GUARDED_BY(mu) = false;        // this stream's SessionOpened arrived
   bool stream_ended ABSL_GUARDED_BY(mu) = false;  // the reader saw the end
@@ -59,9 +62,14 @@ struct NavigateStream::State {
   void ReadLoop() {
     v1::NavigateEvent event;
     while (stream->Read(&event)) {
+      bool repeat = false;
       {
         absl::MutexLock lock(&mu);
         last_event = absl::Now();
+        if (event.decision_id() != 0) {
+          repeat = event.decision_id() <= last_decision_id;
+          last_decision_id = std::max(last_decision_id, event.decision_id());
+        }
         if (event.has_session_opened()) {
           const v1::SessionOpened& o = event.session_opened();
           resume_token = o.resume_token();
@@ -75,7 +83,7 @@ struct NavigateStream::State {
           DropAcknowledged(last_acknowledged);
         }
       }
-      if (on_event) on_event(event);
+      if (on_event && !repeat) on_event(event);
     }
     grpc::Status status = stream->Finish();
     absl::MutexLock lock(&mu);
@@ -111,6 +119,7 @@ struct NavigateStream::State {
       open->set_resume_token(resume_token);
       open->set_last_acknowledged_sequence_number(last_acknowledged);
       open->set_acknowledgement_window(static_cast<uint32_t>(window()));
+      open->set_last_decision_id(last_decision_id);
       opened = false;
       stream_ended = false;
       end_status = grpc::Status::OK;

@@ -8,8 +8,11 @@
 // answering for stall_timeout) the session reconnects — to the next server
 // address if the current one is unreachable — with its resume token and
 // bounded exponential back-off, and re-sends the frames the server has not
-// processed, so nothing is lost or counted twice. Send blocks while it
-// waits: a camera thread should hand frames to a FrameFeed
+// processed, so nothing is lost or counted twice. Decisions (PlaceLearned,
+// PlaceRecognized) reach the callback exactly once across reconnects and
+// server crashes: the resume asks the server for those after the last one
+// delivered (OpenSession.last_decision_id), and a repeat is dropped. Send
+// blocks while it waits: a camera thread should hand frames to a FrameFeed
 // (client/frame_feed.h) instead.
 //
 // Thread-safety: Send and Finish are called by one thread; Cancel and the

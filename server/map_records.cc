@@ -121,6 +121,30 @@ absl::StatusOr<std::vector<PlaceEventRecord>> ReadPlaceEvents(storage::MapStore*
   return events;
 }
 
+absl::StatusOr<std::vector<topos::v1::NavigateEvent>> ReadSessionDecisions(
+    storage::MapStore* store, const std::string& map_id, const std::string& session,
+    uint64_t after_id, uint64_t upto_id) {
+  std::vector<topos::v1::NavigateEvent> decisions;
+  // Event ids are dense (one per decision of the map), so the range is
+  // this many keys; a client further behind gets the newest of them.
+  after_id = std::max(after_id, upto_id > kMaxReplayedEvents ? upto_id - kMaxReplayedEvents : 0);
+  if (upto_id <= after_id) return decisions;
+  TOPOS_ASSIGN_OR_RETURN(std::vector<StoredRecord> stored,
+                         store->ListRecords(map_id, RECORD_KIND_EVENT, Hex16(after_id),
+                                            static_cast<int>(upto_id - after_id)));
+  for (const StoredRecord& record : stored) {
+    uint64_t id = 0;
+    if (!absl::SimpleHexAtoi(record.key, &id) || id <= after_id) continue;
+    if (id > upto_id) break;
+    TOPOS_ASSIGN_OR_RETURN(topos::v1::NavigateEvent event,
+                           Parse<topos::v1::NavigateEvent>(record.value, "event " + record.key));
+    if (event.session() != session) continue;
+    event.set_decision_id(id);
+    decisions.push_back(std::move(event));
+  }
+  return decisions;
+}
+
 absl::StatusOr<std::optional<topos::v1::SessionRecord>> ReadSession(storage::MapStore* store,
                                                                     const std::string& map_id,
                                                                     const std::string& session_id) {
@@ -161,17 +185,22 @@ absl::StatusOr<std::map<uint64_t, topos::v1::DetectorFrame>> ReadSessionFrames(
 absl::Status RetargetArchiveEvents(const std::string& map_id, topos::v1::MapArchive* archive) {
   for (topos::v1::MapRecord& record : *archive->mutable_records()) {
     if (record.kind() != RECORD_KIND_EVENT) continue;
-    TOPOS_ASSIGN_OR_RETURN(topos::v1::NavigateEvent event,
-                           Parse<topos::v1::NavigateEvent>(record.value(), "event " + record.key()));
-    std::string* place = event.has_place_learned() ? event.mutable_place_learned()->mutable_place()
-                                                   : event.mutable_place_recognized()->mutable_place();
+    TOPOS_ASSIGN_OR_RETURN(
+        topos::v1::NavigateEvent event,
+        Parse<topos::v1::NavigateEvent>(record.value(), "event " + record.key()));
+    std::string* place = event.has_place_learned()
+                             ? event.mutable_place_learned()->mutable_place()
+                             : event.mutable_place_recognized()->mutable_place();
     absl::StatusOr<PlaceRef> name = ParsePlaceName(*place, "place");
     if (!name.ok()) {
-      return absl::DataLossError(absl::StrCat("archived event ", record.key(),
-                                              " names no place: '", *place, "'"));
+      return absl::DataLossError(
+          absl::StrCat("archived event ", record.key(), " names no place: '", *place, "'"));
     }
     *place = PlaceName(map_id, name->place_id);
     event.set_map(MapName(map_id));
+    if (const size_t at = event.session().rfind("/sessions/"); at != std::string::npos) {
+      event.set_session(SessionName(map_id, event.session().substr(at + 10)));
+    }
     record.set_value(event.SerializeAsString());
   }
   return absl::OkStatus();

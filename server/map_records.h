@@ -72,6 +72,15 @@ struct PlaceEventRecord {
 absl::StatusOr<std::vector<PlaceEventRecord>> ReadPlaceEvents(storage::MapStore* store,
                                                               const std::string& map_id);
 
+// The stored decisions (PlaceLearned / PlaceRecognized events) of session
+// `session` (its name) with after_id < decision_id <= upto_id, in order,
+// decision_id set from the key, among the map's last kMaxReplayedEvents
+// events up to upto_id (so it reads at most that many records).
+inline constexpr uint64_t kMaxReplayedEvents = 4096;
+absl::StatusOr<std::vector<topos::v1::NavigateEvent>> ReadSessionDecisions(
+    storage::MapStore* store, const std::string& map_id, const std::string& session,
+    uint64_t after_id, uint64_t upto_id);
+
 // Session `session_id` of map `map_id`, if stored.
 absl::StatusOr<std::optional<topos::v1::SessionRecord>> ReadSession(storage::MapStore* store,
                                                                     const std::string& map_id,

@@ -43,6 +43,12 @@ absl::StatusOr<std::optional<topos::v1::SessionRecord>> MapRuntime::LoadSession(
   return records::ReadSession(store_, map_id_, session_id);
 }
 
+absl::StatusOr<std::vector<topos::v1::NavigateEvent>> MapRuntime::LoadSessionDecisions(
+    const std::string& session_id, uint64_t after_id, uint64_t upto_id) const {
+  return records::ReadSessionDecisions(store_, map_id_, SessionName(map_id_, session_id), after_id,
+                                       upto_id);
+}
+
 absl::StatusOr<std::map<uint64_t, topos::v1::DetectorFrame>> MapRuntime::LoadSessionFrames(
     const std::string& session_id) const {
   return records::ReadSessionFrames(store_, map_id_, session_id);

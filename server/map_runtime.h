@@ -62,6 +62,9 @@ class MapRuntime {
   // The stored session `session_id`, if any.
   absl::StatusOr<std::optional<topos::v1::SessionRecord>> LoadSession(
       const std::string& session_id) const;
+  // records::ReadSessionDecisions of session `session_id`.
+  absl::StatusOr<std::vector<topos::v1::NavigateEvent>> LoadSessionDecisions(
+      const std::string& session_id, uint64_t after_id, uint64_t upto_id) const;
   // The stored frames of session `session_id` (server/session_frames.h).
   absl::StatusOr<std::map<uint64_t, topos::v1::DetectorFrame>> LoadSessionFrames(
       const std::string& session_id) const;

@@ -134,6 +134,8 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(const DetectedPlac
   CommittedDecision committed;
   committed.event = NewEvent(map_id_, robot_id);
   SetPlaceDecision(map_id_, decision, &committed.event);
+  committed.event.set_decision_id(next_event_id_);
+  committed.event.set_session(SessionName(map_id_, session.record.session_id()));
   const bool learned = decision.kind == DecisionKind::kLearned;
 
   storage::MapWriteBatch batch;
@@ -144,6 +146,7 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(const DetectedPlac
                         session.frame_writes.end());
     topos::v1::SessionRecord record = session.record;
     record.set_previous_place_id(decision.place_id);
+    record.set_last_decision_id(next_event_id_);
     batch.writes.push_back(records::PutSession(record));
     batch.writes.push_back(records::PutEvent(next_event_id_, committed.event));
   }

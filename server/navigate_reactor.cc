@@ -12,6 +12,14 @@
 #include "server/resource_names.h"
 
 namespace topos::server {
+namespace {
+
+// How long a proven half-close waits for a reset that follows it at once:
+// Node's Http2Stream.close() (grpc-js call.cancel()) ends the stream, then
+// sends RST_STREAM, so a cancel can look like a half-close for a moment.
+constexpr absl::Duration kHalfCloseGrace = absl::Milliseconds(200);
+
+}  // namespace
 
 NavigateReactor::NavigateReactor(ServiceEnv* env, grpc::CallbackServerContext* context)
     : env_(env), context_(context) {
@@ -96,9 +104,10 @@ void NavigateReactor::TimerLocked(ReactorActions* actions) {
   if (timer_busy_) return;
   if (phase_ < Phase::kEnding) {
     if (timer_stopped_) return;
-    const absl::Time deadline = phase_ == Phase::kAwaitingOpen
-                                    ? open_deadline_
-                                    : last_progress_ + env_->limits.idle_session_timeout;
+    const absl::Time deadline =
+        phase_ == Phase::kAwaitingOpen
+            ? open_deadline_
+            : std::min(half_close_grace_end_, last_progress_ + env_->limits.idle_session_timeout);
     if (timer_pending_) {
       // Armed for a later deadline (the open one, when the idle budget is
       // shorter): cancel; OnTimer arms again.
@@ -139,6 +148,9 @@ void NavigateReactor::OnTimer(bool fired) {
                                           "; the first NavigateRequest must carry `open` "
                                           "(open_session_timeout_ms)")),
                 &actions);
+    } else if (phase_ == Phase::kConfirmingHalfClose && now >= half_close_grace_end_) {
+      half_close_confirmed_ = true;  // no reset followed the written probe
+      ScheduleLocked(&actions);
     } else if (phase_ > Phase::kAwaitingOpen && !worker_scheduled_ &&
                now - last_progress_ >= env_->limits.idle_session_timeout) {
       // (A stream whose requests are being handled is not idle.)
@@ -354,7 +366,8 @@ absl::Status NavigateReactor::OpenSession(const topos::v1::OpenSession& open,
   }
   session_ = *std::move(session);
   events->push_back(session_->OpenedEvent());
-  return absl::OkStatus();
+  // Decisions the client may have missed (at-least-once delivery).
+  return session_->ReplayDecisions(open.last_decision_id(), events);
 }
 
 absl::Status NavigateReactor::Handle(const topos::v1::NavigateRequest& request,
@@ -412,11 +425,19 @@ void NavigateReactor::Work() {
           close = true;  // nothing to close, or the call is gone
         }
       } else if (phase_ == Phase::kConfirmingHalfClose && half_close_probe_queued_ &&
-                 outbox_.empty() && !write_in_flight_) {
-        // Every event, the probe last, reached the transport: the call is
-        // not cancelled, so the read failed on a half-close.
+                 outbox_.empty() && !write_in_flight_ && half_close_confirmed_) {
+        // Every event, the probe last, reached the transport, and no reset
+        // followed within kHalfCloseGrace: the read failed on a half-close.
         close = true;
         close_open_place = !cancelled_ && !context_->IsCancelled();
+      } else if (phase_ == Phase::kConfirmingHalfClose && half_close_probe_queued_ &&
+                 outbox_.empty() && !write_in_flight_ &&
+                 half_close_grace_end_ == absl::InfiniteFuture()) {
+        // The probe is written; OnTimer confirms after the grace.
+        half_close_grace_end_ = absl::Now() + kHalfCloseGrace;
+        idle = true;
+        worker_scheduled_ = false;
+        FinishLocked(&actions);  // arms the timer for the grace
       } else if (phase_ == Phase::kEnding) {
         close = true;
       } else {

@@ -22,8 +22,10 @@
 // as at the end of a run, the session is stored keeping it and an
 // Acknowledgement is written: a write on a call that was cancelled (reset,
 // TCP gone) fails, so only once that write and every event before it went
-// out does the place close (kConfirmingHalfClose). A cancel always leaves
-// the open place in the stored session for the resume.
+// out, and no reset followed within a short grace (Node's HTTP/2 stack,
+// grpc-js call.cancel(), ends the stream and then resets it), does the
+// place close (kConfirmingHalfClose). A cancel always leaves the open place
+// in the stored session for the resume.
 //
 // Deadlines (ServiceLimits): the first message must arrive within
 // open_session_timeout, and a stream that reads no request and writes no
@@ -184,8 +186,12 @@ class NavigateReactor final
   bool timer_stopped_ ABSL_GUARDED_BY(mutex_) = false;
   // The UnopenedKey whose slot this stream holds; "" = none.
   std::string unopened_slot_ ABSL_GUARDED_BY(mutex_);
-  // The session was stored and acknowledged in kConfirmingHalfClose.
+  // The session was stored and acknowledged in kConfirmingHalfClose; once
+  // that is written, the close waits until half_close_grace_end_ for a
+  // reset that follows the half-close at once (half_close_confirmed_).
   bool half_close_probe_queued_ ABSL_GUARDED_BY(mutex_) = false;
+  absl::Time half_close_grace_end_ ABSL_GUARDED_BY(mutex_) = absl::InfiniteFuture();
+  bool half_close_confirmed_ ABSL_GUARDED_BY(mutex_) = false;
   std::deque<topos::v1::NavigateRequest> inbox_ ABSL_GUARDED_BY(mutex_);
   std::deque<topos::v1::NavigateEvent> outbox_ ABSL_GUARDED_BY(mutex_);
   // The robot whose stream slot this stream holds; "" = none. Set by the

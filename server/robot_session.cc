@@ -158,6 +158,19 @@ topos::v1::NavigateEvent RobotSession::OpenedEvent() const {
   return event;
 }
 
+absl::Status RobotSession::ReplayDecisions(uint64_t after_id,
+                                           std::vector<topos::v1::NavigateEvent>* events) const {
+  if (record_.last_decision_id() <= after_id) return absl::OkStatus();
+  TOPOS_ASSIGN_OR_RETURN(
+      std::vector<topos::v1::NavigateEvent> decisions,
+      runtime_->LoadSessionDecisions(record_.session_id(), after_id, record_.last_decision_id()));
+  for (topos::v1::NavigateEvent& event : decisions) {
+    event.set_replayed(true);
+    events->push_back(std::move(event));
+  }
+  return absl::OkStatus();
+}
+
 void RobotSession::AddAcknowledgement(std::vector<topos::v1::NavigateEvent>* events) const {
   topos::v1::NavigateEvent event = NewEvent();
   event.mutable_acknowledgement()->set_sequence_number(record_.last_processed_sequence_number());
@@ -203,6 +216,7 @@ absl::Status RobotSession::CommitPlace(const DetectedPlace& place,
                          runtime_->writer().ObserveAndCommit(place, record_.robot_id(),
                                                              SnapshotWrite(), unsaved_frames_));
   record_.set_previous_place_id(committed.decision.place_id);  // as stored with the decision
+  record_.set_last_decision_id(committed.event.decision_id());
   frames_.Commit();
   unsaved_frames_ = 0;
   unsaved_refusals_ = 0;

@@ -65,6 +65,12 @@ class RobotSession {
   // The SessionOpened event for the client.
   topos::v1::NavigateEvent OpenedEvent() const;
 
+  // Appends the session's stored decisions with a decision_id above
+  // `after_id` (the client's last seen, OpenSession.last_decision_id), in
+  // order, marked `replayed`. The store's errors.
+  absl::Status ReplayDecisions(uint64_t after_id,
+                               std::vector<topos::v1::NavigateEvent>* events) const;
+
   // Processes one frame, appending its events. Problems with the frame
   // become FrameError events and OK is returned; a non-OK status (storage
   // failure) means the session must end; its stored state is intact.

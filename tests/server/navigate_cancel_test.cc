@@ -76,7 +76,9 @@ class NavigateCancelTest : public ::testing::Test {
     EXPECT_GT(first, 0u) << robot << ": no place closed after the resume";
     EXPECT_LE(first, kCut) << robot
                            << ": the place open at the cancel was closed (learned truncated)";
-    return resumed.Count(NavigateEvent::kPlaceLearned);
+    int learned = 0;  // live decisions; a resume also sends the earlier ones again
+    for (const auto& e : resumed.events) learned += e.has_place_learned() && !e.replayed();
+    return learned;
   }
 
   ScratchDir dir_;

@@ -250,7 +250,8 @@ class Client:
             raise Error(e.code(), e.details()) from None
 
     # ---- sessions ----
-    def session(self, map_id, robot_id, resume_token="", window=256):
+    def session(self, map_id, robot_id, resume_token="", window=256, last_decision_id=0):
         """Opens a Navigate session (topos.Session) of `robot_id` on the map."""
         from topos.session import Session
-        return Session(self, self._stub, _map_name(map_id), robot_id, resume_token, window)
+        return Session(self, self._stub, _map_name(map_id), robot_id, resume_token, window,
+                       last_decision_id)

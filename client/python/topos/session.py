@@ -7,8 +7,12 @@ events() yields the server's topos.v1.NavigateEvent messages as they come
 close() half-closes, so the server closes the robot's last place, and waits
 for the stream to end. A dropped connection ends the session with an Error;
 `resume_token` then opens it again where the server left it
-(Client.session(..., resume_token=...)); the C++ client library does that
-by itself.
+(Client.session(..., resume_token=..., last_decision_id=...)); the C++
+client library does that by itself. The server then sends again the
+session's decisions (PlaceLearned / PlaceRecognized) above
+`last_decision_id`, so one committed just before a crash is not lost;
+`last_decision_id` is the highest decision_id events() yielded, and
+events() never yields a decision_id at or below it twice.
 
 Thread-safety: send() and close() from one thread, events() from any one
 thread (it may be another).
@@ -28,7 +32,8 @@ _END = object()
 
 
 class Session:
-    def __init__(self, client, stub, map_name, robot_id, resume_token="", window=256):
+    def __init__(self, client, stub, map_name, robot_id, resume_token="", window=256,
+                 last_decision_id=0):
         if window < 1:
             raise ValueError("window must be >= 1")
         self._window = window
@@ -44,9 +49,11 @@ class Session:
         self.resume_token = ""
         self.session_name = ""
         self.last_acknowledged = 0
+        self.last_decision_id = last_decision_id
         open_session = navigate_pb2.OpenSession(map=map_name, robot_id=robot_id,
                                                 resume_token=resume_token,
-                                                acknowledgement_window=window)
+                                                acknowledgement_window=window,
+                                                last_decision_id=last_decision_id)
         self._requests.put(navigate_pb2.NavigateRequest(open=open_session))
         self._call = stub.Navigate(self._outgoing(), metadata=client.metadata(map_name))
         self._reader = threading.Thread(target=self._read, name="topos-session-reader", daemon=True)
@@ -86,6 +93,10 @@ class Session:
         try:
             for event in self._call:
                 with self._lock:
+                    if event.decision_id:
+                        if event.decision_id <= self.last_decision_id:
+                            continue  # a decision sent again after a resume, already yielded
+                        self.last_decision_id = event.decision_id
                     if event.HasField("session_opened"):
                         self.resume_token = event.session_opened.resume_token
                         self.session_name = event.session_opened.session
