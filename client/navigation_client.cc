@@ -184,6 +184,22 @@ absl::Status NavigationClient::DeleteMap(const std::string& map_id) {
                           });
 }
 
+absl::StatusOr<v1::Map> NavigationClient::SetMapState(const std::string& map_id,
+                                                      v1::MapState state,
+                                                      const std::string& reason) {
+  v1::SetMapStateRequest request;
+  request.set_name(MapName(map_id));
+  request.set_state(state);
+  request.set_reason(reason);
+  v1::Map response;
+  absl::Status s = CallWithFailover(*channels_, request.name(),
+                                    [&](auto& endpoint, grpc::ClientContext* context) {
+                                      return endpoint.topos->SetMapState(context, request, &response);
+                                    });
+  if (!s.ok()) return s;
+  return response;
+}
+
 absl::StatusOr<std::vector<v1::Place>> NavigationClient::ListPlaces(const std::string& map_id,
                                                                     v1::PlaceView view) {
   std::vector<v1::Place> places;

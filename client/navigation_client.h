@@ -57,6 +57,10 @@ class NavigationClient {
   // Every map, all pages.
   absl::StatusOr<std::vector<v1::Map>> ListMaps();
   absl::Status DeleteMap(const std::string& map_id);
+  // Makes the map active, moving or read-only on the server (SetMapState,
+  // admin only); returns the map as it now is.
+  absl::StatusOr<v1::Map> SetMapState(const std::string& map_id, v1::MapState state,
+                                      const std::string& reason);
 
   // ---- Places ----
   // Every place of the map, all pages.

@@ -9,6 +9,7 @@
 #include "core/bubble_descriptor.h"
 #include "core/map_config.h"
 #include "google/protobuf/util/time_util.h"
+#include "server/map_state.h"
 
 namespace topos::server {
 
@@ -39,7 +40,16 @@ absl::StatusOr<topos::v1::Map> MapRegistry::Create(const std::string& map_id,
   *stored.mutable_config() = ResolvedConfig(settings);
   stored.set_descriptor_fingerprint((*extractor)->fingerprint());
   *stored.mutable_create_time() = google::protobuf::util::TimeUtil::GetCurrentTime();
-  TOPOS_RETURN_IF_ERROR(store_->CreateMap(map_id, stored, request_id));
+  stored.set_state(topos::v1::MAP_STATE_ACTIVE);
+  absl::Status created = store_->CreateMap(map_id, stored, request_id);
+  if (absl::IsAlreadyExists(created)) {
+    // A map that takes no writes says why, so a robot's GetOrCreateMap on
+    // the old server of a move learns where the map went.
+    if (absl::StatusOr<topos::v1::Map> existing = store_->GetMap(map_id); existing.ok()) {
+      TOPOS_RETURN_IF_ERROR(CheckTakesWrites(*existing));
+    }
+  }
+  TOPOS_RETURN_IF_ERROR(created);
   return stored;
 }
 
@@ -61,8 +71,20 @@ absl::StatusOr<std::shared_ptr<MapRuntime>> MapRegistry::Get(const std::string& 
   return runtime;
 }
 
+absl::StatusOr<topos::v1::Map> MapRegistry::SetState(const std::string& map_id,
+                                                     topos::v1::MapState state,
+                                                     const std::string& reason) {
+  TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, Get(map_id));
+  return runtime->writer().SetState(state, reason);
+}
+
 absl::Status MapRegistry::Delete(const std::string& map_id) {
   absl::MutexLock load_lock(&load_mutex_);
+  // The state of a loaded map is its writer's; SetState writes it to the
+  // store before returning, so the stored one is as current.
+  if (absl::StatusOr<topos::v1::Map> stored = store_->GetMap(map_id); stored.ok()) {
+    TOPOS_RETURN_IF_ERROR(CheckDeletable(*stored));
+  }
   std::shared_ptr<MapRuntime> runtime;
   {
     absl::MutexLock lock(&mutex_);

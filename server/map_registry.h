@@ -33,7 +33,8 @@ class MapRegistry {
   // Validates and stores a new map (see CreateMapRequest): resolves the
   // config, computes the fingerprint, remembers request_id. A retried
   // request_id returns the map it created. INVALID_ARGUMENT naming the
-  // field, ALREADY_EXISTS.
+  // field; ALREADY_EXISTS, or FAILED_PRECONDITION when the map exists and
+  // takes no writes (moving or read-only).
   absl::StatusOr<topos::v1::Map> Create(const std::string& map_id, const topos::v1::Map& map,
                                         const std::string& request_id);
 
@@ -42,9 +43,15 @@ class MapRegistry {
   absl::StatusOr<std::shared_ptr<MapRuntime>> Get(const std::string& map_id);
 
   // Deletes the map and its records, and ends its watchers (NOT_FOUND
-  // naming the map). FAILED_PRECONDITION while a session is attached to it;
-  // NOT_FOUND.
+  // naming the map). FAILED_PRECONDITION while a session is attached to it
+  // or while it is moving (server/map_state.h); NOT_FOUND.
   absl::Status Delete(const std::string& map_id);
+
+  // Makes the map active, moving or read-only (MapWriter::SetState) and
+  // returns it. NOT_FOUND; INVALID_ARGUMENT naming `state` or `reason`;
+  // FAILED_PRECONDITION for a second move.
+  absl::StatusOr<topos::v1::Map> SetState(const std::string& map_id, topos::v1::MapState state,
+                                          const std::string& reason);
 
   // Ends the watchers of every loaded map with `why` (server drain).
   void EndAllWatchers(const absl::Status& why);

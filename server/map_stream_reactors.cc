@@ -8,7 +8,9 @@
 #include "base/status_macros.h"
 #include "core/map_config.h"
 #include "server/map_records.h"
+#include "server/map_state.h"
 #include "server/resource_names.h"
+#include "server/routing_header.h"
 #include "storage/crc32c.h"
 
 namespace topos::server {
@@ -62,8 +64,9 @@ WatchMapReactor::WatchMapReactor(ServiceEnv* env, grpc::CallbackServerContext* c
     absl::MutexLock lock(&mutex_);
     setup_pending_ = true;
   }
-  env_->pool->Submit([this, name = request->map(), frames = request->include_frame_results()] {
-    Register(name, frames);
+  env_->pool->Submit([this, name = request->map(), frames = request->include_frame_results(),
+                      routing = RoutingHeaderValues(*context)] {
+    Register(name, frames, routing);
   });
 }
 
@@ -73,8 +76,12 @@ void WatchMapReactor::Run(ReactorActions actions) {
   if (actions.finish.has_value()) Finish(rpc_timer_.Record(*actions.finish));
 }
 
-void WatchMapReactor::Register(std::string map_name, bool include_frame_results) {
+void WatchMapReactor::Register(std::string map_name, bool include_frame_results,
+                               const std::vector<std::string>& routing) {
   absl::StatusOr<std::string> map_id = ParseMapName(map_name, "map");
+  if (map_id.ok()) {
+    if (absl::Status agrees = CheckRoutingHeader(routing, *map_id); !agrees.ok()) map_id = agrees;
+  }
   // Allowed before the map is looked up (nothing said of whether it
   // exists), and registered so a credentials reload that withdraws read
   // ends the watch. OnDone drops the registration.
@@ -263,7 +270,9 @@ ExportMapReactor::ExportMapReactor(ServiceEnv* env, grpc::CallbackServerContext*
     Run(std::move(actions));
     return;
   }
-  env_->pool->Submit([this, name = request->name()] { Prepare(name); });
+  env_->pool->Submit([this, name = request->name(), routing = RoutingHeaderValues(*context)] {
+    Prepare(name, routing);
+  });
 }
 
 void ExportMapReactor::Run(ReactorActions actions) {
@@ -272,10 +281,11 @@ void ExportMapReactor::Run(ReactorActions actions) {
   if (actions.finish.has_value()) Finish(rpc_timer_.Record(*actions.finish));
 }
 
-void ExportMapReactor::Prepare(std::string map_name) {
+void ExportMapReactor::Prepare(std::string map_name, const std::vector<std::string>& routing) {
   std::vector<topos::v1::MapArchiveChunk> chunks;
   absl::Status status = [&]() -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(map_name, "name"));
+    TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(routing, map_id));
     TOPOS_RETURN_IF_ERROR(env_->access->Decide(credentials_, map_id, Role::ROLE_READ));
     TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(map_id));
     TOPOS_ASSIGN_OR_RETURN(topos::v1::MapArchive archive, runtime->Export());
@@ -393,6 +403,7 @@ absl::Status ImportMapReactor::Accept(const topos::v1::ImportMapRequest& request
       if (!IsValidMapId(request.target().map_id())) {
         return InvalidField("target.map_id", "must match [a-z][a-z0-9-]{0,62}");
       }
+      TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context_, request.target().map_id()));
       TOPOS_RETURN_IF_ERROR(
           env_->access->Decide(credentials_, request.target().map_id(), Role::ROLE_ADMIN));
       map_id_ = request.target().map_id();
@@ -450,6 +461,15 @@ absl::Status ImportMapReactor::Commit() {
   TOPOS_RETURN_IF_ERROR(MapPipelineOf(archive.map()).status());
   // Its events name the exported map; they must name this one.
   TOPOS_RETURN_IF_ERROR(records::RetargetArchiveEvents(map_id_, &archive));
+  // The state is the exporting server's (a map exported for a move is
+  // moving there); here the map starts active.
+  archive.mutable_map()->set_state(topos::v1::MAP_STATE_ACTIVE);
+  archive.mutable_map()->clear_state_reason();
+  // Over a map that takes no writes, say so rather than ALREADY_EXISTS.
+  if (absl::StatusOr<topos::v1::Map> existing = env_->registry->store().GetMap(map_id_);
+      existing.ok()) {
+    TOPOS_RETURN_IF_ERROR(CheckTakesWrites(*existing));
+  }
   TOPOS_RETURN_IF_ERROR(env_->registry->store().ImportMap(map_id_, MapName(map_id_), archive));
   absl::StatusOr<std::shared_ptr<MapRuntime>> runtime = env_->registry->Get(map_id_);
   if (!runtime.ok()) {

@@ -47,8 +47,10 @@ class WatchMapReactor final : public grpc::ServerWriteReactor<topos::v1::Navigat
   void OnDone() override;
 
  private:
-  // The worker task: finds the map and registers the watcher.
-  void Register(std::string map_name, bool include_frame_results) ABSL_LOCKS_EXCLUDED(mutex_);
+  // The worker task: finds the map and registers the watcher. `routing`:
+  // the call's x-topos-map values (server/routing_header.h).
+  void Register(std::string map_name, bool include_frame_results,
+                const std::vector<std::string>& routing) ABSL_LOCKS_EXCLUDED(mutex_);
   // The watcher's callbacks, called by the map under its watcher lock.
   void Enqueue(const topos::v1::NavigateEvent& event) ABSL_LOCKS_EXCLUDED(mutex_);
   // The map ended the watch (deleted, draining).
@@ -103,7 +105,9 @@ class ExportMapReactor final : public grpc::ServerWriteReactor<topos::v1::MapArc
 
  private:
   // The worker task: snapshots the map and cuts the archive into chunks.
-  void Prepare(std::string map_name) ABSL_LOCKS_EXCLUDED(mutex_);
+  // `routing`: the call's x-topos-map values (server/routing_header.h).
+  void Prepare(std::string map_name, const std::vector<std::string>& routing)
+      ABSL_LOCKS_EXCLUDED(mutex_);
   void Run(ReactorActions actions) ABSL_LOCKS_EXCLUDED(mutex_);
   // Once prepared and with no write in flight: the next chunk's write, or
   // (all written, an error, or cancelled) Finish.

@@ -7,6 +7,7 @@
 #include "base/status_macros.h"
 #include "base/stopwatch.h"
 #include "server/map_records.h"
+#include "server/map_state.h"
 #include "server/navigate_events.h"
 #include "server/resource_names.h"
 
@@ -28,6 +29,7 @@ absl::StatusOr<std::unique_ptr<MapWriter>> MapWriter::Load(const std::string& ma
 
 absl::Status MapWriter::ReloadLocked() {
   TOPOS_ASSIGN_OR_RETURN(map_, store_->GetMap(map_id_));
+  refuses_writes_.store(!CheckTakesWrites(map_).ok());
   TOPOS_ASSIGN_OR_RETURN(std::optional<topos::v1::MemoryState> state,
                          records::ReadMemoryState(store_, map_id_));
   if (!state.has_value()) {
@@ -120,7 +122,7 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(const DetectedPlac
                                                               const SessionWrite& session,
                                                               int64_t new_frames) {
   absl::MutexLock lock(&mutex_);
-  TOPOS_RETURN_IF_ERROR(broken_);
+  TOPOS_RETURN_IF_ERROR(WritableLocked());
   const int size_before = memory_->size();
   const Stopwatch stopwatch;
   // The robot's previous place; one the memory no longer holds (a map
@@ -178,12 +180,48 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(const DetectedPlac
 
 absl::Status MapWriter::CommitSession(const SessionWrite& session, int64_t new_frames, bool sync) {
   absl::MutexLock lock(&mutex_);
-  TOPOS_RETURN_IF_ERROR(broken_);
+  TOPOS_RETURN_IF_ERROR(WritableLocked());
   storage::MapWriteBatch batch;
   batch.sync = sync;
   batch.writes = session.frame_writes;
   batch.writes.push_back(records::PutSession(session.record));
   return WriteLocked(&batch, new_frames);
+}
+
+absl::StatusOr<topos::v1::Map> MapWriter::SetState(topos::v1::MapState state,
+                                                   const std::string& reason) {
+  absl::MutexLock lock(&mutex_);
+  TOPOS_RETURN_IF_ERROR(broken_);
+  TOPOS_RETURN_IF_ERROR(CheckStateChange(map_, state, reason));
+  topos::v1::Map updated = map_;
+  updated.set_state(state);
+  updated.set_state_reason(state == topos::v1::MAP_STATE_ACTIVE ? "" : reason);
+  storage::MapWriteBatch batch;
+  batch.map_id = map_id_;
+  batch.map = updated;
+  batch.sync = true;
+  const Stopwatch stopwatch;
+  absl::Status status = store_->Write(batch);
+  metrics_->ObserveDbWrite(stopwatch.seconds());
+  if (!status.ok()) {
+    metrics_->CountDbWriteError();
+    return status;
+  }
+  metrics_->CountDbWriteBytes(static_cast<double>(map_id_.size() + updated.ByteSizeLong()));
+  map_ = std::move(updated);
+  refuses_writes_.store(!CheckTakesWrites(map_).ok());
+  return map_;
+}
+
+absl::Status MapWriter::CheckWritable() const {
+  if (!refuses_writes_.load()) return absl::OkStatus();
+  absl::ReaderMutexLock lock(&mutex_);
+  return CheckTakesWrites(map_);
+}
+
+absl::Status MapWriter::WritableLocked() const {
+  TOPOS_RETURN_IF_ERROR(broken_);
+  return CheckTakesWrites(map_);
 }
 
 topos::v1::Map MapWriter::map() const {

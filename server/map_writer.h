@@ -20,6 +20,7 @@
 #ifndef TOPOS_SERVER_MAP_WRITER_H_
 #define TOPOS_SERVER_MAP_WRITER_H_
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -90,6 +91,17 @@ class MapWriter {
   // Stores a session's state (and the map's frame count) in one batch.
   absl::Status CommitSession(const SessionWrite& session, int64_t new_frames, bool sync);
 
+  // Makes the map active, moving or read-only (server/map_state.h) in one
+  // synced write of its Map, and returns the Map. Once this returns, every
+  // write above is refused with FAILED_PRECONDITION naming the map, so a
+  // store snapshot taken after it (ExportMap) holds every write the map
+  // will take. INVALID_ARGUMENT / FAILED_PRECONDITION from
+  // CheckStateChange; the store's errors (the state is then unchanged).
+  absl::StatusOr<topos::v1::Map> SetState(topos::v1::MapState state, const std::string& reason);
+  // OK while the map takes writes, CheckTakesWrites' refusal otherwise.
+  // Takes no lock while the map is active: robots call it for every frame.
+  absl::Status CheckWritable() const;
+
   // The Map resource with current counts.
   topos::v1::Map map() const;
   // Query only.
@@ -116,6 +128,8 @@ class MapWriter {
   absl::Status WriteLocked(storage::MapWriteBatch* batch, int64_t new_frames)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   PlaceStats StatsLocked(uint64_t place_id) const ABSL_SHARED_LOCKS_REQUIRED(mutex_);
+  // broken_, then whether map_'s state takes writes.
+  absl::Status WritableLocked() const ABSL_SHARED_LOCKS_REQUIRED(mutex_);
 
   const std::string map_id_;
   const PlaceMemoryOptions options_;
@@ -136,6 +150,9 @@ class MapWriter {
   absl::Status broken_ ABSL_GUARDED_BY(mutex_);
   // Per place id, from the event log.
   std::map<uint64_t, PlaceStats> stats_ ABSL_GUARDED_BY(mutex_);
+  // Whether map_'s state refuses writes; written under mutex_ whenever
+  // map_ changes, read without it by CheckWritable.
+  std::atomic<bool> refuses_writes_{false};
 };
 
 }  // namespace topos::server

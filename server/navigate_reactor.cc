@@ -10,6 +10,7 @@
 #include "base/status_macros.h"
 #include "server/navigate_events.h"
 #include "server/resource_names.h"
+#include "server/routing_header.h"
 
 namespace topos::server {
 namespace {
@@ -333,6 +334,7 @@ absl::Status NavigateReactor::OpenSession(const topos::v1::OpenSession& open,
   // take one of the robot's slots nor key a slot by an unchecked id.
   TOPOS_RETURN_IF_ERROR(ValidateOpenSession(open));
   TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(open.map(), "open.map"));
+  TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context_, map_id));
   // Before the map is looked up: nothing is said of whether it exists.
   TOPOS_ASSIGN_OR_RETURN(standing_,
                          env_->access->Register(credentials_, map_id, Role::ROLE_NAVIGATE,

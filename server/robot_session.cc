@@ -68,6 +68,7 @@ absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Open(
     std::shared_ptr<MapRuntime> runtime, const topos::v1::OpenSession& open,
     const SessionOptions& options, ServerMetrics* metrics) {
   TOPOS_RETURN_IF_ERROR(ValidateOpenSession(open));
+  TOPOS_RETURN_IF_ERROR(runtime->writer().CheckWritable());  // a map moving away
   topos::v1::SessionRecord record;
   std::optional<PlaceDetector> detector;
   std::optional<SessionFrames> frames;
@@ -230,6 +231,9 @@ absl::Status RobotSession::CommitPlace(const DetectedPlace& place,
 
 absl::Status RobotSession::ProcessFrame(const topos::v1::Frame& frame, const ImageDecoder& decoder,
                                         std::vector<topos::v1::NavigateEvent>* events) {
+  // A map that stopped taking writes ends the stream now, not at the next
+  // checkpoint: the frame is not processed, so the robot re-sends it.
+  TOPOS_RETURN_IF_ERROR(runtime_->writer().CheckWritable());
   const Stopwatch stopwatch;
   auto frame_error = [&](const absl::Status& status) {
     AddFrameEvent(FrameErrorEvent(frame.sequence_number(), status), events);

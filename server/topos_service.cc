@@ -14,6 +14,7 @@
 #include "server/map_stream_reactors.h"
 #include "server/navigate_reactor.h"
 #include "server/resource_names.h"
+#include "server/routing_header.h"
 
 namespace topos::server {
 namespace {
@@ -81,10 +82,11 @@ grpc::ServerUnaryReactor* ToposService::RunOn(WorkerPool* pool,
 grpc::ServerUnaryReactor* ToposService::CreateMap(grpc::CallbackServerContext* context,
                                                   const topos::v1::CreateMapRequest* request,
                                                   topos::v1::Map* response) {
-  return RunUnary(context, "CreateMap", [this, request, response](const Caller& caller) -> absl::Status {
+  return RunUnary(context, "CreateMap", [this, context, request, response](const Caller& caller) -> absl::Status {
     if (!IsValidMapId(request->map_id())) {
       return InvalidField("map_id", "must match [a-z][a-z0-9-]{0,62}");
     }
+    TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context, request->map_id()));
     TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, request->map_id(), Role::ROLE_ADMIN));
     TOPOS_ASSIGN_OR_RETURN(*response, env_->registry->Create(request->map_id(), request->map(),
                                                              request->request_id()));
@@ -95,8 +97,9 @@ grpc::ServerUnaryReactor* ToposService::CreateMap(grpc::CallbackServerContext* c
 grpc::ServerUnaryReactor* ToposService::GetMap(grpc::CallbackServerContext* context,
                                                const topos::v1::GetMapRequest* request,
                                                topos::v1::Map* response) {
-  return RunUnary(context, "GetMap", [this, request, response](const Caller& caller) -> absl::Status {
+  return RunUnary(context, "GetMap", [this, context, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->name(), "name"));
+    TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context, map_id));
     TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_READ));
     TOPOS_ASSIGN_OR_RETURN(*response, env_->registry->store().GetMap(map_id));
     return absl::OkStatus();
@@ -143,10 +146,24 @@ grpc::ServerUnaryReactor* ToposService::ListMaps(grpc::CallbackServerContext* co
 grpc::ServerUnaryReactor* ToposService::DeleteMap(grpc::CallbackServerContext* context,
                                                   const topos::v1::DeleteMapRequest* request,
                                                   topos::v1::DeleteMapResponse*) {
-  return RunUnary(context, "DeleteMap", [this, request](const Caller& caller) -> absl::Status {
+  return RunUnary(context, "DeleteMap", [this, context, request](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->name(), "name"));
+    TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context, map_id));
     TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_ADMIN));
     return env_->registry->Delete(map_id);
+  });
+}
+
+grpc::ServerUnaryReactor* ToposService::SetMapState(grpc::CallbackServerContext* context,
+                                                    const topos::v1::SetMapStateRequest* request,
+                                                    topos::v1::Map* response) {
+  return RunUnary(context, "SetMapState", [this, context, request, response](const Caller& caller) -> absl::Status {
+    TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->name(), "name"));
+    TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context, map_id));
+    TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_ADMIN));
+    TOPOS_ASSIGN_OR_RETURN(*response,
+                           env_->registry->SetState(map_id, request->state(), request->reason()));
+    return absl::OkStatus();
   });
 }
 
@@ -161,6 +178,7 @@ grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* c
   WorkerPool* pool = env_->query_pool != nullptr ? env_->query_pool : env_->pool;
   return RunOn(pool, context, "Recognize", [this, context, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->map(), "map"));
+    TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context, map_id));
     TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_READ));
     if (request->frames_size() == 0 || request->frames_size() > env_->limits.max_recognize_frames) {
       return InvalidField(
@@ -205,8 +223,9 @@ grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* c
 grpc::ServerUnaryReactor* ToposService::ListPlaces(grpc::CallbackServerContext* context,
                                                    const topos::v1::ListPlacesRequest* request,
                                                    topos::v1::ListPlacesResponse* response) {
-  return RunUnary(context, "ListPlaces", [this, request, response](const Caller& caller) -> absl::Status {
+  return RunUnary(context, "ListPlaces", [this, context, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(std::string map_id, ParseMapName(request->parent(), "parent"));
+    TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context, map_id));
     TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, map_id, Role::ROLE_READ));
     TOPOS_ASSIGN_OR_RETURN(int page_size, ResolvePageSize(request->page_size(), "page_size"));
     uint64_t after = 0;
@@ -232,8 +251,9 @@ grpc::ServerUnaryReactor* ToposService::ListPlaces(grpc::CallbackServerContext* 
 grpc::ServerUnaryReactor* ToposService::GetPlace(grpc::CallbackServerContext* context,
                                                  const topos::v1::GetPlaceRequest* request,
                                                  topos::v1::Place* response) {
-  return RunUnary(context, "GetPlace", [this, request, response](const Caller& caller) -> absl::Status {
+  return RunUnary(context, "GetPlace", [this, context, request, response](const Caller& caller) -> absl::Status {
     TOPOS_ASSIGN_OR_RETURN(PlaceRef ref, ParsePlaceName(request->name(), "name"));
+    TOPOS_RETURN_IF_ERROR(CheckRoutingHeader(*context, ref.map_id));
     TOPOS_RETURN_IF_ERROR(AccessControl::Authorize(caller, ref.map_id, Role::ROLE_READ));
     TOPOS_ASSIGN_OR_RETURN(std::shared_ptr<MapRuntime> runtime, env_->registry->Get(ref.map_id));
     const topos::v1::PlaceView view = request->view() == topos::v1::PLACE_VIEW_BASIC

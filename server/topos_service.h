@@ -53,6 +53,9 @@ class ToposService final : public topos::v1::Topos::CallbackService {
       grpc::CallbackServerContext* context, const topos::v1::ExportMapRequest* request) override;
   grpc::ServerReadReactor<topos::v1::ImportMapRequest>* ImportMap(
       grpc::CallbackServerContext* context, topos::v1::Map* response) override;
+  grpc::ServerUnaryReactor* SetMapState(grpc::CallbackServerContext* context,
+                                        const topos::v1::SetMapStateRequest* request,
+                                        topos::v1::Map* response) override;
 
  private:
   // Runs `handler` on the worker pool with the authenticated caller (or

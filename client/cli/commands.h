@@ -13,12 +13,14 @@ namespace topos::client::cli {
 
 // stream (client/cli/stream_command.cc).
 void AddStreamCommand(CLI::App& app, const GlobalOptions& global, int* exit_code);
-// maps list|create|show|delete, places list|show (client/cli/map_commands.cc).
+// maps list|create|show|delete|set-state, places list|show (client/cli/map_commands.cc).
 void AddMapCommands(CLI::App& app, const GlobalOptions& global, int* exit_code);
 // watch, recognize, health (client/cli/live_commands.cc).
 void AddLiveCommands(CLI::App& app, const GlobalOptions& global, int* exit_code);
 // export, import (client/cli/transfer_commands.cc).
 void AddTransferCommands(CLI::App& app, const GlobalOptions& global, int* exit_code);
+// move-map (client/cli/move_command.cc).
+void AddMoveCommand(CLI::App& app, const GlobalOptions& global, int* exit_code);
 // view (client/cli/view_command.cc).
 void AddViewCommand(CLI::App& app, const GlobalOptions& global, int* exit_code);
 

@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   AddMapCommands(app, global, &exit_code);
   AddLiveCommands(app, global, &exit_code);
   AddTransferCommands(app, global, &exit_code);
+  AddMoveCommand(app, global, &exit_code);
   AddViewCommand(app, global, &exit_code);
 
   // CLI11 answers a misspelt command with "A subcommand is required": name

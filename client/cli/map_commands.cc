@@ -1,4 +1,4 @@
-// topos-client maps list|create|show|delete and places list|show.
+// topos-client maps list|create|show|delete|set-state and places list|show.
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -30,6 +30,18 @@ std::string PrettyJson(const google::protobuf::Message& message) {
   options.add_whitespace = true;
   if (!google::protobuf::util::MessageToJsonString(message, &json, options).ok()) return "{}";
   return json;
+}
+
+// "active", "moving", "read-only": MapState as the command line names it.
+std::string StateArg(v1::MapState state) {
+  switch (state) {
+    case v1::MAP_STATE_MOVING:
+      return "moving";
+    case v1::MAP_STATE_READ_ONLY:
+      return "read-only";
+    default:
+      return "active";
+  }
 }
 
 template <typename Body>
@@ -111,8 +123,34 @@ int MapsShow(const GlobalOptions& global, const std::string& id) {
         map->name(), map->display_name().empty() ? "-" : map->display_name(),
         Time(map->create_time()), map->place_count(), map->frame_count(),
         map->descriptor_fingerprint());
+    if (map->state() != v1::MAP_STATE_UNSPECIFIED && map->state() != v1::MAP_STATE_ACTIVE) {
+      std::cout << "  state:        " << StateArg(map->state())
+                << (map->state_reason().empty() ? "" : absl::StrCat(" (", map->state_reason(), ")"))
+                << '\n';
+    }
     std::istringstream config(PrettyJson(map->config()));
     for (std::string line; std::getline(config, line);) std::cout << "    " << line << '\n';
+    return static_cast<int>(kExitOk);
+  });
+}
+
+int MapsSetState(const GlobalOptions& global, const std::string& id, const std::string& state,
+                 const std::string& reason) {
+  v1::MapState value = v1::MAP_STATE_UNSPECIFIED;
+  for (v1::MapState s : {v1::MAP_STATE_ACTIVE, v1::MAP_STATE_MOVING, v1::MAP_STATE_READ_ONLY}) {
+    if (state == StateArg(s)) value = s;
+  }
+  if (value == v1::MAP_STATE_UNSPECIFIED) {
+    return UsageError("the state must be active, moving or read-only");
+  }
+  return WithClient(global, [&](NavigationClient& client) {
+    absl::StatusOr<v1::Map> map = client.SetMapState(MapIdArg(id), value, reason);
+    if (!map.ok()) return Fail(absl::StrCat("maps set-state ", id), map.status());
+    if (global.json) {
+      std::cout << ToJsonLine(*map) << '\n';
+    } else {
+      std::cout << map->name() << " is " << state << '\n';
+    }
     return static_cast<int>(kExitOk);
   });
 }
@@ -214,6 +252,21 @@ void AddMapCommands(CLI::App& app, const GlobalOptions& global, int* exit_code) 
   d->fallthrough();
   d->add_option("map", *del, "Map id")->required();
   d->callback([&global, del, exit_code] { *exit_code = MapsDelete(global, *del); });
+
+  auto state = std::make_shared<std::tuple<std::string, std::string, std::string>>();
+  CLI::App* st = maps->add_subcommand(
+      "set-state",
+      "Make a map active, moving or read-only on the server (moving and read-only refuse "
+      "writes; move-map sets them itself, this is for ending a move that died)");
+  st->fallthrough();
+  st->add_option("map", std::get<0>(*state), "Map id")->required();
+  st->add_option("state", std::get<1>(*state), "active, moving or read-only")
+      ->required()
+      ->check(CLI::IsMember({"active", "moving", "read-only"}));
+  st->add_option("--reason", std::get<2>(*state), "Why, shown to the writers it refuses");
+  st->callback([&global, state, exit_code] {
+    *exit_code = MapsSetState(global, std::get<0>(*state), std::get<1>(*state), std::get<2>(*state));
+  });
 
   CLI::App* places = app.add_subcommand("places", "List and show a map's learned places");
   places->require_subcommand(1);

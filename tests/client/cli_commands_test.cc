@@ -177,6 +177,7 @@ TEST_F(CliTest, EveryCommandHasHelp) {
                                            {"maps", "create"},
                                            {"maps", "show"},
                                            {"maps", "delete"},
+                                           {"maps", "set-state"},
                                            {"places"},
                                            {"places", "list"},
                                            {"places", "show"},
@@ -184,6 +185,7 @@ TEST_F(CliTest, EveryCommandHasHelp) {
                                            {"recognize"},
                                            {"export"},
                                            {"import"},
+                                           {"move-map"},
                                            {"health"},
                                            {"view"}}) {
     command.push_back("--help");

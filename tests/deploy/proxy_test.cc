@@ -427,14 +427,14 @@ TEST_F(MapProxyTest, MovedMapIsServedFromItsNewServerWithEveryPlace) {
   v1::Map before;
   ASSERT_TRUE(GetMap(Direct(from), maps_[0], &before).ok());
 
-  auto copy =
-      client::CopyMapBetweenServers(maps_[0], Direct(from), Direct(to), std::chrono::seconds(30));
+  client::ClientOptions copy_options;
+  copy_options.transfer_timeout = std::chrono::seconds(30);
+  auto copy = client::CopyMapBetweenServers(maps_[0], Direct(from), Direct(to), copy_options);
   ASSERT_TRUE(copy.ok()) << copy.status();
   EXPECT_EQ(copy->place_count(), before.place_count());
   // A second copy finds the destination taken.
   EXPECT_TRUE(absl::IsAlreadyExists(
-      client::CopyMapBetweenServers(maps_[0], Direct(from), Direct(to), std::chrono::seconds(30))
-          .status()));
+      client::CopyMapBetweenServers(maps_[0], Direct(from), Direct(to), copy_options).status()));
 
   // Pin, reload, then delete the source: the proxy now reaches the copy.
   std::ofstream(scratch_.path() / "nginx" / "topos-pins.conf")

@@ -36,7 +36,7 @@ PrometheusLintOptions ToposLintOptions() {
       {"result", {"recognized", "learned"}},
       {"method",
        {"CreateMap", "GetMap", "ListMaps", "DeleteMap", "Navigate", "Recognize", "ListPlaces",
-        "GetPlace", "WatchMap", "ExportMap", "ImportMap"}},
+        "GetPlace", "WatchMap", "ExportMap", "ImportMap", "SetMapState"}},
       {"code", codes},
       {"version", {}},  // one series: the build's version
   };
