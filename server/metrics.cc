@@ -26,6 +26,12 @@ ServerMetrics::ServerMetrics(const std::string& version)
   for (int i = 0; i < 5; ++i) {
     stage_histograms_[i] = &stage_duration_->Add({{"stage", stage_names[i]}}, LatencyBuckets());
   }
+  frame_event_latency_ =
+      &prometheus::BuildHistogram()
+           .Name("topos_frame_event_latency_seconds")
+           .Help("Navigate: from a frame's request read to its FrameResult or FrameError written")
+           .Register(*registry_)
+           .Add({}, LatencyBuckets());
   places_learned_ = &prometheus::BuildCounter()
                          .Name("topos_places_learned_total")
                          .Help("Places learned, all maps")

@@ -34,6 +34,9 @@ class ServerMetrics {
   // "incoherent", "duplicate", "first") or "error".
   void CountFrame(const std::string& status);
   void ObserveStage(Stage stage, double seconds);
+  // A frame's request read -> its FrameResult/FrameError written
+  // (server/frame_latency.h).
+  void ObserveFrameEventLatency(double seconds) { frame_event_latency_->Observe(seconds); }
   void CountPlaceLearned() { places_learned_->Increment(); }
   // `recognized`: result="recognized", else "learned".
   void CountRecognition(bool recognized);
@@ -54,6 +57,7 @@ class ServerMetrics {
   prometheus::Family<prometheus::Counter>* frames_processed_;
   prometheus::Family<prometheus::Histogram>* stage_duration_;
   prometheus::Histogram* stage_histograms_[5];
+  prometheus::Histogram* frame_event_latency_;
   prometheus::Counter* places_learned_;
   prometheus::Counter* recognitions_recognized_;
   prometheus::Counter* recognitions_learned_;

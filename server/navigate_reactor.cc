@@ -256,6 +256,7 @@ void NavigateReactor::OnReadDone(bool ok) {
       // validated (OpenSession), never here on unchecked input.
       AdvanceLocked(Phase::kStreaming);
       TimerLocked(&actions);  // the idle deadline may come before the open one
+      frame_latency_.Read(read_buffer_);
       inbox_.push_back(std::move(read_buffer_));
       read_buffer_.Clear();
       env_->metrics->stream_queue_depth().Increment();
@@ -283,6 +284,7 @@ void NavigateReactor::OnWriteDone(bool ok) {
       outbox_.clear();
       EndLocked(grpc::Status(grpc::StatusCode::CANCELLED, "the client went away"), &actions);
     } else {
+      frame_latency_.Written(write_buffer_);
       WriteLocked(&actions);
       // Room in the outbox again: processing may go on.
       if (!inbox_.empty() || phase_ >= Phase::kInputDone) ScheduleLocked(&actions);

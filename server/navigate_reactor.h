@@ -59,6 +59,7 @@
 #include "absl/synchronization/mutex.h"
 #include "grpcpp/alarm.h"
 #include "grpcpp/grpcpp.h"
+#include "server/frame_latency.h"
 #include "server/reactor_actions.h"
 #include "server/robot_session.h"
 #include "server/rpc_timer.h"
@@ -194,6 +195,7 @@ class NavigateReactor final
   bool half_close_confirmed_ ABSL_GUARDED_BY(mutex_) = false;
   std::deque<topos::v1::NavigateRequest> inbox_ ABSL_GUARDED_BY(mutex_);
   std::deque<topos::v1::NavigateEvent> outbox_ ABSL_GUARDED_BY(mutex_);
+  FrameLatency frame_latency_ ABSL_GUARDED_BY(mutex_){env_->metrics};
   // The robot whose stream slot this stream holds; "" = none. Set by the
   // worker after the header is validated.
   std::string robot_slot_ ABSL_GUARDED_BY(mutex_);

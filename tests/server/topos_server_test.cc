@@ -227,15 +227,22 @@ TEST_F(ToposServerTest, NavigateLearnsPlaces) {
 
   // The metrics saw the same stream.
   double frames_counted = 0, learned_counted = -1;
+  uint64_t latencies = 0;
   for (const auto& family : server_->metrics().registry()->Collect()) {
     if (family.name == "topos_frames_processed_total") {
       for (const auto& metric : family.metric) frames_counted += metric.counter.value;
+    }
+    // One frame->event latency per frame: the stream has finished, so every
+    // FrameResult write has completed.
+    if (family.name == "topos_frame_event_latency_seconds") {
+      latencies = family.metric.at(0).histogram.sample_count;
     }
     if (family.name == "topos_places_learned_total") {
       learned_counted = family.metric.at(0).counter.value;
     }
   }
   EXPECT_EQ(frames_counted, static_cast<double>(frames.size()));
+  EXPECT_EQ(latencies, frames.size());
   EXPECT_EQ(learned_counted, learned);
 }
 
