@@ -170,6 +170,15 @@ grpc::Status DeleteMap(Topos::Stub* stub, const std::string& map) {
   return stub->DeleteMap(&context, request, &response);
 }
 
+grpc::Status SetMapState(Topos::Stub* stub, const std::string& map) {
+  grpc::ClientContext context;
+  topos::v1::SetMapStateRequest request;
+  request.set_name(absl::StrCat("maps/", map));
+  request.set_state(topos::v1::MAP_STATE_ACTIVE);
+  topos::v1::Map response;
+  return stub->SetMapState(&context, request, &response);
+}
+
 grpc::Status ListMaps(Topos::Stub* stub, std::vector<std::string>* names = nullptr,
                       int page_size = 0) {
   std::string token;
@@ -281,6 +290,9 @@ TEST_F(AccessMatrixTest, EveryRpcByEveryKindOfCallerOverTls) {
       {"ListMaps", [](Topos::Stub* s, int) { return ListMaps(s); },
        {kUnauth, kUnauth, kOk, kOk, kOk}},
       {"DeleteMap", [](Topos::Stub* s, int who) { return DeleteMap(s, absl::StrCat("site-del-", who)); },
+       {kUnauth, kUnauth, kDenied, kDenied, kOk}},
+      // Setting the state it has: allowed callers change nothing.
+      {"SetMapState", [](Topos::Stub* s, int) { return SetMapState(s, "site-a"); },
        {kUnauth, kUnauth, kDenied, kDenied, kOk}},
       {"Navigate",
        [](Topos::Stub* s, int who) { return Navigate(s, "site-a", absl::StrCat("robot-", who)); },
