@@ -5,6 +5,10 @@ project(topos VERSION 0.1.0 LANGUAGES CXX)
 option(TOPOS_WERROR "Treat warnings as errors" ON)
 option(TOPOS_ASAN "Build with AddressSanitizer" OFF)
 option(TOPOS_UBSAN "Build with UndefinedBehaviorSanitizer" OFF)
+option(TOPOS_TSAN "Build with ThreadSanitizer" OFF)
+# libFuzzer build (clang only, `make fuzz`): everything instrumented for
+# coverage with ASan+UBSan, fuzz/ targets linked with libFuzzer.
+option(TOPOS_FUZZ "Build the fuzz targets with libFuzzer" OFF)
 set(TOPOS_MARCH "native" CACHE STRING "-march value (empty for the compiler default)")
 
 set(CMAKE_CXX_STANDARD 20)
@@ -33,6 +37,18 @@ endif()
 if(TOPOS_UBSAN)
   add_compile_options(-fsanitize=undefined -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=undefined)
+endif()
+if(TOPOS_TSAN)
+  add_compile_options(-fsanitize=thread)
+  add_link_options(-fsanitize=thread)
+endif()
+if(TOPOS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TOPOS_FUZZ needs clang (make fuzz sets CMAKE_CXX_COMPILER=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 # ---- Dependencies (Debian 12 packages, see scripts/bootstrap.sh) -----------
@@ -103,3 +119,4 @@ add_subdirectory(deploy)
 
 enable_testing()
 add_subdirectory(tests)
+add_subdirectory(fuzz)

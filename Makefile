@@ -9,7 +9,8 @@ CMAKE_FLAGS ?=
 export CCACHE_BASEDIR := $(CURDIR)
 export CCACHE_NOHASHDIR := 1
 
-.PHONY: all deps configure build test demo bench format clean check-image stress thread-safety
+.PHONY: all deps configure build test demo bench format clean check-image stress thread-safety \
+	fuzz fuzz-build fuzz-smoke asan tsan
 
 all: build
 
@@ -24,6 +25,40 @@ build: configure
 
 test: build
 	@cd $(BUILD_DIR) && ctest --output-on-failure -j$(JOBS) --timeout 900
+	@$(MAKE) --no-print-directory fuzz-smoke
+
+# libFuzzer targets (fuzz/): a clang build with ASan+UBSan in $(FUZZ_DIR).
+# `make fuzz` runs each for FUZZ_SECONDS; make test runs each for FUZZ_RUNS
+# inputs (fuzz-smoke). Results and crashes found: RELIABILITY.md.
+FUZZ_DIR ?= build-fuzz
+FUZZ_SECONDS ?= 300
+FUZZ_RUNS ?= 4000
+fuzz-build: deps
+	@cmake -S . -B $(FUZZ_DIR) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DCMAKE_CXX_COMPILER=clang++ -DTOPOS_FUZZ=ON -DTOPOS_WERROR=OFF >/dev/null
+	@cmake --build $(FUZZ_DIR) -j$(JOBS) --target fuzzers
+
+fuzz: fuzz-build
+	@scripts/fuzz.sh $(FUZZ_DIR) --seconds $(FUZZ_SECONDS)
+
+fuzz-smoke: fuzz-build
+	@scripts/fuzz.sh $(FUZZ_DIR) --runs $(FUZZ_RUNS)
+
+# Sanitizer runs (RELIABILITY.md): the whole suite under ASan+UBSan, and the
+# server and storage suites under TSan. Each reuses its build folder.
+asan: deps
+	@cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DTOPOS_ASAN=ON -DTOPOS_UBSAN=ON >/dev/null
+	@cmake --build build-asan -j$(JOBS)
+	@cd build-asan && ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1 \
+	  UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j$(JOBS) --timeout 2700
+
+TSAN_TESTS = $(subst /,_,$(patsubst tests/%.cc,%,$(wildcard tests/server/*_test.cc tests/storage/*_test.cc)))
+tsan: deps
+	@cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTOPOS_TSAN=ON >/dev/null
+	@cmake --build build-tsan -j$(JOBS) --target topos-server $(TSAN_TESTS)
+	@cd build-tsan && TSAN_OPTIONS="halt_on_error=0 second_deadlock_stack=1 suppressions=$(CURDIR)/scripts/tsan.supp" \
+	  ctest --output-on-failure -j$(JOBS) --timeout 2700 -L '^(server|storage)$$'
 
 demo: build
 	@scripts/demo.sh $(BUILD_DIR)

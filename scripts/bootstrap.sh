@@ -20,6 +20,7 @@ PACKAGES=(
   chromium
   clang
   libssl-dev openssl
+  clang libclang-rt-14-dev
 )
 if [ "${1:-}" = "--image" ]; then
   PACKAGES+=(podman runc)

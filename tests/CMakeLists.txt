@@ -32,10 +32,8 @@ foreach(src ${test_srcs})
   add_executable(${target} ${src})
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   target_link_libraries(${target} PRIVATE topos_testing GTest::gmock_main)
-  set(_labels "")
-  if(folder STREQUAL "deploy")
-    set(_labels deploy)
-  endif()
+  # The folder is the label: `ctest -L '^(server|storage)$'` (make tsan).
+  set(_labels ${folder})
   gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS "${_labels}")
 endforeach()
 
