@@ -25,11 +25,13 @@ build: configure
 
 test: build
 	@cd $(BUILD_DIR) && ctest --output-on-failure -j$(JOBS) --timeout 900
-	@$(MAKE) --no-print-directory fuzz-smoke
 
 # libFuzzer targets (fuzz/): a clang build with ASan+UBSan in $(FUZZ_DIR).
-# `make fuzz` runs each for FUZZ_SECONDS; make test runs each for FUZZ_RUNS
-# inputs (fuzz-smoke). Results and crashes found: RELIABILITY.md.
+# `make fuzz` runs each for FUZZ_SECONDS, `make fuzz-smoke` for FUZZ_RUNS
+# inputs. make test does not build them (a second, instrumented build of the
+# server is minutes, not seconds); it replays every seed and regression input
+# through each target in the normal build (ctest fuzz_replay_*). Results and
+# crashes found: RELIABILITY.md.
 FUZZ_DIR ?= build-fuzz
 FUZZ_SECONDS ?= 300
 FUZZ_RUNS ?= 4000

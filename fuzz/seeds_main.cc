@@ -9,10 +9,18 @@
 #include <vector>
 
 #include "core/place_detector.h"
+#include "core/bubble_descriptor.h"
+#include "core/map_config.h"
 #include "core/place_memory.h"
+#include "fuzz/in_memory_map_store.h"
+#include "server/map_registry.h"
+#include "server/map_runtime.h"
+#include "server/metrics.h"
+#include "server/session_frames.h"
 #include "opencv2/imgcodecs.hpp"
 #include "storage/record_envelope.h"
 #include "topos/v1/detector_state.pb.h"
+#include "topos/v1/navigate.pb.h"
 
 namespace {
 
@@ -130,6 +138,89 @@ int DetectorSeeds(const fs::path& dir) {
   return 0;
 }
 
+// Navigate requests: an open, an encoded image, a precomputed descriptor
+// of the default pipeline (its fingerprint and length).
+int RequestSeeds(const fs::path& dir) {
+  absl::StatusOr<topos::PipelineOptions> options = topos::ResolveMapConfig(topos::v1::MapConfig());
+  if (!options.ok()) return 1;
+  absl::StatusOr<std::unique_ptr<topos::BubbleDescriptor>> extractor =
+      topos::BubbleDescriptor::Create(options->descriptor);
+  if (!extractor.ok()) return 1;
+  std::string bytes;
+  topos::v1::NavigateRequest open;
+  open.mutable_open()->set_map("maps/seed");
+  open.mutable_open()->set_robot_id("robot-1");
+  open.SerializeToString(&bytes);
+  Write(dir, "navigate_request_fuzzer", "open", bytes);
+  cv::Mat colour(48, 64, CV_8UC3);
+  cv::randu(colour, 0, 255);
+  topos::v1::NavigateRequest image;
+  image.mutable_frame()->set_sequence_number(1);
+  image.mutable_frame()->mutable_encoded_image()->set_data(Encode(".jpg", colour));
+  image.SerializeToString(&bytes);
+  Write(dir, "navigate_request_fuzzer", "jpeg_frame", bytes);
+  topos::v1::NavigateRequest descriptor;
+  auto* d = descriptor.mutable_frame()->mutable_precomputed_descriptor();
+  for (float v : Values((*extractor)->length(), 5, 0.3f)) {
+    d->add_values(v);
+  }
+  d->set_config_fingerprint((*extractor)->fingerprint());
+  d->set_value_mean(0.5f);
+  d->set_value_variance(0.05f);
+  descriptor.SerializeToString(&bytes);
+  Write(dir, "navigate_request_fuzzer", "descriptor_frame", bytes);
+  return 0;
+}
+
+// Archives as ExportMap makes them: a new map, and one that learned places
+// and holds a robot's session (its record and frame records).
+int ArchiveSeeds(const fs::path& dir) {
+  topos::fuzzing::InMemoryMapStore store;
+  topos::server::ServerMetrics metrics("seeds");
+  topos::server::MapRegistry registry(&store, &metrics);
+  if (!registry.Create("seed", topos::v1::Map(), "").ok()) return 1;
+  absl::StatusOr<std::shared_ptr<topos::server::MapRuntime>> runtime = registry.Get("seed");
+  if (!runtime.ok()) return 1;
+  std::string bytes;
+  absl::StatusOr<topos::v1::MapArchive> archive = (*runtime)->Export();
+  if (!archive.ok()) return 1;
+  archive->SerializeToString(&bytes);
+  Write(dir, "map_archive_fuzzer", "new_map", bytes);
+
+  const topos::PipelineOptions& options = (*runtime)->options();
+  absl::StatusOr<topos::PlaceDetector> detector = topos::PlaceDetector::Create(options.detector);
+  if (!detector.ok()) return 1;
+  for (int f = 0; f < 4; ++f) {
+    topos::FrameFeatures features;
+    features.descriptor = Values(options.detector.descriptor_length, 11 + f, 0.3f);
+    features.value_mean = 0.5f;
+    features.value_variance = 0.05f;
+    if (!detector->Push(f + 1, features).ok()) return 1;
+  }
+  topos::server::SessionFrames frames("s1");
+  topos::server::SessionWrite session;
+  topos::v1::PlaceDetectorState state = detector->ToProto();
+  frames.Split(&state, &session.frame_writes);
+  session.record.set_session_id("s1");
+  session.record.set_robot_id("robot-1");
+  session.record.set_resume_token("seed-token");
+  session.record.set_last_processed_sequence_number(4);
+  state.SerializeToString(session.record.mutable_detector_state());
+  for (int p = 0; p < 3; ++p) {
+    auto committed = (*runtime)->writer().ObserveAndCommit(
+        Place(options.memory.descriptor_length, p + 1, 0.2f * p), "robot-1", session, 4);
+    if (!committed.ok()) {
+      std::fprintf(stderr, "seed place: %s\n", committed.status().ToString().c_str());
+      return 1;
+    }
+  }
+  archive = (*runtime)->Export();
+  if (!archive.ok()) return 1;
+  archive->SerializeToString(&bytes);
+  Write(dir, "map_archive_fuzzer", "places_3_session_1", bytes);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -142,7 +233,8 @@ int main(int argc, char** argv) {
   RecordSeeds(dir);
   ConfigSeeds(dir);
   CredentialsSeeds(dir);
-  if (MemorySeeds(dir) != 0 || DetectorSeeds(dir) != 0) {
+  if (MemorySeeds(dir) != 0 || DetectorSeeds(dir) != 0 || ArchiveSeeds(dir) != 0 ||
+      RequestSeeds(dir) != 0) {
     std::fprintf(stderr, "topos-fuzz-seeds: could not build the state seeds\n");
     return 1;
   }
