@@ -18,9 +18,8 @@ PACKAGES=(
   python3-grpcio python3-protobuf python3-numpy
   ros-core-dev libroscpp-dev libsensor-msgs-dev libstd-msgs-dev libcv-bridge-dev python3-roslaunch
   chromium
-  clang
-  libssl-dev openssl
   clang libclang-rt-14-dev
+  libssl-dev openssl
 )
 if [ "${1:-}" = "--image" ]; then
   PACKAGES+=(podman runc)
