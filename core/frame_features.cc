@@ -17,9 +17,10 @@ absl::Status ValidateFrameFeatures(const FrameFeatures& features, int descriptor
   }
   for (size_t i = 0; i < features.descriptor.size(); ++i) {
     const float v = features.descriptor[i];
-    if (!std::isfinite(v) || v < 0) {
+    if (!IsDescriptorValue(v)) {
       return invalid("descriptor",
-                     absl::StrCat("descriptor[", i, "] = ", v, ", must be finite and >= 0"));
+                     absl::StrCat("descriptor[", i, "] = ", v, ", must be finite and in [0, ",
+                                  kMaxDescriptorValue, "]"));
     }
   }
   if (!std::isfinite(features.value_mean)) {

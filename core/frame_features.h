@@ -42,9 +42,19 @@ struct FrameFeatures {
   bool has_hue = true;
 };
 
+// The largest descriptor value cognition accepts. Descriptors of [0, 1]
+// images stay far below it (at most 20.1 over the GardensPoint frames), and
+// it keeps every squared distance of kExtendedDescriptorLength values finite
+// in float: a finite 1e20, say, made a distance infinite and the SLINK
+// insert abort (RELIABILITY.md §11.1).
+inline constexpr float kMaxDescriptorValue = 1e6f;
+
+// Whether `v` may be a descriptor value: finite and in [0, kMaxDescriptorValue].
+inline bool IsDescriptorValue(float v) { return v >= 0.0f && v <= kMaxDescriptorValue; }
+
 // The checks every frame's features must pass before cognition uses them
 // (PlaceDetector rule 1; the server applies them to precomputed descriptors
-// too): `descriptor_length` values, each finite and >= 0, and a finite
+// too): `descriptor_length` values, each IsDescriptorValue, and a finite
 // value_mean and value_variance. INVALID_ARGUMENT otherwise, whose message
 // names the first offending field and whose field path
 // (base/field_status.h) is "descriptor", "value_mean" or "value_variance".

@@ -35,9 +35,10 @@ absl::Status CheckDescriptor(const std::string& field, const v1::DetectorFrame& 
   }
   for (int i = 0; i < frame.values_size(); ++i) {
     const float v = frame.values(i);
-    if (!std::isfinite(v) || v < 0) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(field, ".descriptor[", i, "] = ", v, ", must be finite and >= 0"));
+    if (!IsDescriptorValue(v)) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".descriptor[", i, "] = ", v,
+                                                     ", must be finite and in [0, ",
+                                                     kMaxDescriptorValue, "]"));
     }
   }
   return absl::OkStatus();

@@ -102,15 +102,18 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
   return o;
 }
 
-absl::Status CheckFinite(const google::protobuf::RepeatedField<float>& values, int length,
-                         const std::string& field) {
+// Finite is not enough: a stored 1e20 makes a squared distance infinite and
+// the next learn abort in the SLINK insert (RELIABILITY.md §11.1).
+absl::Status CheckDescriptorValues(const google::protobuf::RepeatedField<float>& values,
+                                   int length, const std::string& field) {
   if (values.size() != length) {
     return absl::InvalidArgumentError(
         absl::StrCat(field, " has ", values.size(), " values, want ", length));
   }
   for (int i = 0; i < values.size(); ++i) {
-    if (!std::isfinite(values[i])) {
-      return absl::InvalidArgumentError(absl::StrCat(field, "[", i, "] is not finite"));
+    if (!(std::fabs(values[i]) <= kMaxDescriptorValue)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, "[", i, "] = ", values[i], " is not finite or beyond +-", kMaxDescriptorValue));
     }
   }
   return absl::OkStatus();
@@ -211,7 +214,7 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
         r.place_id() != static_cast<uint64_t>(i) + 1) {
       return absl::InvalidArgumentError(field + ": leaf_index/place_id out of sequence");
     }
-    TOPOS_RETURN_IF_ERROR(CheckFinite(r.anchor_mean(), d, field + ".anchor_mean"));
+    TOPOS_RETURN_IF_ERROR(CheckDescriptorValues(r.anchor_mean(), d, field + ".anchor_mean"));
     if (r.frames_size() == 0) return absl::InvalidArgumentError(field + ".frames is empty");
     frame_counts[i] = r.frames_size();
     LearnedPlace p;
@@ -219,8 +222,8 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
     p.leaf = i;
     p.descriptors.reserve(static_cast<size_t>(r.frames_size()) * d);
     for (int f = 0; f < r.frames_size(); ++f) {
-      TOPOS_RETURN_IF_ERROR(
-          CheckFinite(r.frames(f).values(), d, absl::StrCat(field, ".frames[", f, "].descriptor")));
+      TOPOS_RETURN_IF_ERROR(CheckDescriptorValues(
+          r.frames(f).values(), d, absl::StrCat(field, ".frames[", f, "].descriptor")));
       p.frame_ids.push_back(r.frames(f).frame_id());
       p.descriptors.insert(p.descriptors.end(), r.frames(f).values().begin(),
                            r.frames(f).values().end());

@@ -101,6 +101,39 @@ TEST_F(ValidationRegressionsTest, ARefusedNextFrameIsAcknowledged) {
   EXPECT_EQ(last_ack, 3u);
 }
 
+// Found by fuzzing (memory_state_fuzzer, RELIABILITY.md §11.1): descriptor
+// values only had to be finite and >= 0, and a place of 1e20s made a squared
+// distance infinite, so the SLINK insert aborted the whole server. Such
+// frames are now refused by name, and the places around them still learn.
+TEST_F(ValidationRegressionsTest, HugeDescriptorValuesAreRefusedAndTheServerLives) {
+  const topos::v1::Map map = CreateTestMap(stub_.get(), "huge");
+  auto walk = SyntheticRun({0, 1, 2}, 20, 6, map.descriptor_fingerprint());
+  int huge = 0;
+  for (topos::v1::Frame& frame : walk) {
+    if (frame.sequence_number() < 21 || frame.sequence_number() > 40) continue;
+    for (float& v : *frame.mutable_precomputed_descriptor()->mutable_values()) v = 1e20f * (v + 1);
+    ++huge;
+  }
+  const SessionResult result = RunSession(stub_.get(), OpenFor(map.name(), "robot-h"), walk);
+  ASSERT_TRUE(result.status.ok()) << result.status.error_message();
+  int errors = 0;
+  for (const NavigateEvent& event : result.events) {
+    if (!event.has_frame_error()) continue;
+    ++errors;
+    EXPECT_EQ(event.frame_error().field(), "frame.precomputed_descriptor.values");
+    EXPECT_NE(event.frame_error().message().find("must be finite and in [0, "), std::string::npos)
+        << event.frame_error().message();
+  }
+  EXPECT_EQ(errors, huge);
+  EXPECT_GE(result.Count(NavigateEvent::kPlaceLearned), 2);
+  // The server still serves.
+  grpc::ClientContext context;
+  topos::v1::GetMapRequest request;
+  request.set_name(map.name());
+  topos::v1::Map got;
+  EXPECT_TRUE(stub_->GetMap(&context, request, &got).ok());
+}
+
 // focal_length_pixels 1e308 was accepted and every frame then failed.
 TEST_F(ValidationRegressionsTest, CameraValuesOutsideASaneRangeAreRefusedByName) {
   topos::v1::Map map;
