@@ -55,11 +55,17 @@ asan: deps
 	@cd build-asan && ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1 \
 	  UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j$(JOBS) --timeout 2700
 
-TSAN_TESTS = $(subst /,_,$(patsubst tests/%.cc,%,$(wildcard tests/server/*_test.cc tests/storage/*_test.cc)))
+# Debian's absl is not built for TSan: scripts/tsan_absl_sync.cc, preloaded,
+# tells TSan what absl::Mutex orders. TSAN_TESTS narrows the run to the
+# executables built (ctest runs the labelled tests of those only), e.g.
+# `make tsan TSAN_TESTS="server_shared_map_test server_watch_map_test"`.
+TSAN_TESTS ?= $(subst /,_,$(patsubst tests/%.cc,%,$(wildcard tests/server/*_test.cc tests/storage/*_test.cc)))
 tsan: deps
 	@cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTOPOS_TSAN=ON >/dev/null
 	@cmake --build build-tsan -j$(JOBS) --target topos-server $(TSAN_TESTS)
-	@cd build-tsan && TSAN_OPTIONS="halt_on_error=0 second_deadlock_stack=1 suppressions=$(CURDIR)/scripts/tsan.supp" \
+	@c++ -std=c++20 -O1 -fPIC -shared scripts/tsan_absl_sync.cc -o build-tsan/libtopos_tsan_absl_sync.so -ldl
+	@cd build-tsan && LD_PRELOAD=$(CURDIR)/build-tsan/libtopos_tsan_absl_sync.so \
+	  TSAN_OPTIONS="halt_on_error=0 second_deadlock_stack=1 suppressions=$(CURDIR)/scripts/tsan.supp" \
 	  ctest --output-on-failure -j$(JOBS) --timeout 2700 -L '^(server|storage)$$'
 
 demo: build
