@@ -317,7 +317,9 @@ class CrashLoop {
             subplaces[subplace.index()].assign(subplace.sequence_numbers().begin(),
                                                subplace.sequence_numbers().end());
           }
-        } else if (event.has_place_learned()) {
+        } else if (event.has_place_learned() && !event.replayed()) {
+          // (A replayed decision was announced before; it has no
+          // PlaceDetected of its own.)
           Announce(robot, event.place_learned().place(),
                    subplaces[event.place_learned().subplace_index()]);
         } else if (event.has_acknowledgement()) {
