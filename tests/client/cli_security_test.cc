@@ -41,8 +41,9 @@ class CliSecurityTest : public ::testing::Test {
     pki_ = std::make_unique<TestPki>(*std::move(pki));
     absl::StatusOr<IssuedCertificate> server_cert = pki_->Issue("server", LocalhostServer());
     ASSERT_TRUE(server_cert.ok()) << server_cert.status();
-    absl::StatusOr<IssuedCertificate> robot_cert =
-        pki_->Issue("robot", CertificateRequest{.subject = "/O=Fleet/CN=robot-7"});
+    CertificateRequest robot_request;
+    robot_request.subject = "/O=Fleet/CN=robot-7";
+    absl::StatusOr<IssuedCertificate> robot_cert = pki_->Issue("robot", robot_request);
     ASSERT_TRUE(robot_cert.ok()) << robot_cert.status();
     robot_cert_ = *robot_cert;
 
