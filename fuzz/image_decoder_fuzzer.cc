@@ -1,7 +1,7 @@
 // A camera frame's bytes, as the server takes them apart: the JPEG/PNG
 // header (core/image_header.h), the trailer check, then the server's decode
 // path (server/image_decoder.h) with the size claimed from the header, as an
-// honest client would; and the same bytes as a RawImage whose first 5 bytes
+// honest client would (or none, when it does not fit an int32); and the same bytes as a RawImage whose first 5 bytes
 // give width, height and pixel format.
 //
 // Invariants beyond "no crash": a decoded image has the header's size and
@@ -31,8 +31,12 @@ void DecodeEncoded(std::string_view bytes) {
   image.set_data(bytes.data(), bytes.size());
   if (header.ok()) {
     Check(header->width > 0 && header->height > 0);
-    image.set_width(static_cast<int32_t>(header->width));
-    image.set_height(static_cast<int32_t>(header->height));
+    // A size that fits the proto's int32 is claimed; a larger one is left
+    // 0 ("take the header's"), as a client may, so the limit sees it.
+    if (header->width <= INT32_MAX && header->height <= INT32_MAX) {
+      image.set_width(static_cast<int32_t>(header->width));
+      image.set_height(static_cast<int32_t>(header->height));
+    }
   }
   absl::StatusOr<cv::Mat> decoded = decoder.DecodeEncoded(image, "frame.encoded_image");
   if (!decoded.ok()) return;

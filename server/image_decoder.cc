@@ -10,9 +10,12 @@
 namespace topos::server {
 namespace {
 
+// Both sides are positive. A PNG header's go up to 2^32 - 1, whose product
+// overflows int64 (found by image_decoder_fuzzer: it wrapped negative and
+// passed), so the product is never formed: w * h > m iff w > m / h.
 absl::Status CheckPixels(int64_t width, int64_t height, int64_t max_pixels,
                          const std::string& field) {
-  if (width * height > max_pixels) {
+  if (width > max_pixels / height) {
     return FieldError(absl::StatusCode::kResourceExhausted, field,
                       absl::StrCat("image of ", width, " x ", height,
                                    " pixels exceeds the limit of ", max_pixels, " pixels"));

@@ -139,6 +139,27 @@ TEST(ImageDecoderTest, AnUnstatedSizeIsTakenFromTheHeader) {
   EXPECT_EQ(huge.status().code(), absl::StatusCode::kResourceExhausted);
 }
 
+// Found by image_decoder_fuzzer (RELIABILITY.md §11.1): sides of 2^32 - 1
+// made width * height overflow int64 and wrap negative, under the limit.
+TEST(ImageDecoderTest, SidesWhoseProductOverflowsAreRefusedByTheLimit) {
+  const ImageDecoder decoder(1 << 20);
+  for (uint32_t side : {0xFFFFFFFFu, 0xC0000000u}) {
+    auto decoded =
+        decoder.DecodeEncoded(Encoded(PngHeaderClaiming(side, side), 0, 0), "frame.encoded_image");
+    EXPECT_EQ(decoded.status().code(), absl::StatusCode::kResourceExhausted) << side;
+    EXPECT_EQ(FieldOf(decoded.status()), "frame.encoded_image.data");
+  }
+  // Just over and just under the limit, one long side.
+  EXPECT_EQ(decoder.DecodeEncoded(Encoded(PngHeaderClaiming((1 << 20) + 1, 1), 0, 0), "f")
+                .status()
+                .code(),
+            absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(decoder.DecodeEncoded(Encoded(PngHeaderClaiming(1 << 20, 1), 0, 0), "f")
+                .status()
+                .code(),
+            absl::StatusCode::kResourceExhausted);
+}
+
 TEST(ImageDecoderTest, CorruptBodyWithValidFramingIsInvalid) {
   ImageDecoder decoder(1 << 20);
   std::string png = Encode(Gradient(64, 48), ".png");
