@@ -108,6 +108,7 @@ int RunStream(const GlobalOptions& global, const StreamFlags& f) {
   client_options.connect_timeout =
       std::chrono::milliseconds(static_cast<int64_t>(global.connect_timeout_seconds * 1000));
   client_options.max_unacknowledged_frames = f.window;
+  client_options.security = global.security;
   absl::StatusOr<std::unique_ptr<NavigationClient>> client =
       NavigationClient::Create(global.servers, client_options);
   if (!client.ok()) return UsageError(std::string(client.status().message()));

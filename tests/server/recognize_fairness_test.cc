@@ -132,12 +132,13 @@ TEST_F(RecognizeFairnessTest, ACancelledCallStopsWorking) {
 
 TEST_F(RecognizeFairnessTest, ACallStopsWorkingAtItsDeadline) {
   // The most frames a call may carry, cheap to send (smooth images) and
-  // each far more than 2 ms of work.
+  // each far more than 0.3 ms of work, so 1000 of them outlast a 300 ms
+  // deadline on any host (with 2 s, a quiet host answered them all in time).
   constexpr int kFrames = 1000;
   const topos::v1::RecognizeRequest request = HeavyQuery(map_.name(), kFrames, true);
   const uint64_t decoded_before = Decoded(*server_);
   grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(300));
   topos::v1::RecognizeResponse response;
   const grpc::Status status = stub_->Recognize(&context, request, &response);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << status.error_message();
