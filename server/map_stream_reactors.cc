@@ -434,6 +434,14 @@ absl::Status ImportMapReactor::Accept(const topos::v1::ImportMapRequest& request
             absl::StatusCode::kResourceExhausted, "chunk.data",
             absl::StrCat("the archive exceeds ", env_->limits.max_archive_bytes, " bytes"));
       }
+      if (!env_->import_bytes.TryReserve(request.chunk().data().size())) {
+        return FieldError(absl::StatusCode::kResourceExhausted, "chunk.data",
+                          absl::StrCat("the imports in flight hold ", env_->import_bytes.held(),
+                                       " bytes of max_import_bytes_in_flight ",
+                                       env_->import_bytes.limit(), "; retry when one has ended"));
+      }
+      reserved_bytes_ += request.chunk().data().size();
+      env_->metrics->import_buffered_bytes().Increment(request.chunk().data().size());
       crc_ = storage::Crc32cExtend(crc_, request.chunk().data());
       data_.append(request.chunk().data());
       return absl::OkStatus();
@@ -454,7 +462,11 @@ absl::Status ImportMapReactor::Commit() {
                       "does not match the data received");
   }
   topos::v1::MapArchive archive;
-  if (!archive.ParseFromString(data_)) {
+  const bool parsed = archive.ParseFromString(data_);
+  // The parsed archive is the copy from here on: two copies of a large
+  // archive at once is what the budget's comment allows, not three.
+  std::string().swap(data_);
+  if (!parsed) {
     return FieldError(absl::StatusCode::kDataLoss, "chunk.data", "the archive does not parse");
   }
   // The archive must be usable by this build before anything is stored.
@@ -514,6 +526,8 @@ void ImportMapReactor::OnCancel() {
 
 void ImportMapReactor::OnDone() {
   rpc_timer_.Observe(env_->metrics);
+  env_->import_bytes.Release(reserved_bytes_);
+  env_->metrics->import_buffered_bytes().Decrement(reserved_bytes_);
   Release(env_, holds_stream_slot_);
   delete this;
 }

@@ -162,6 +162,8 @@ class ImportMapReactor final : public grpc::ServerReadReactor<topos::v1::ImportM
   enum class Expect { kTarget, kHeader, kData, kEnd } expect_ = Expect::kTarget;
   std::string map_id_;
   std::string data_;
+  // Of env_->import_bytes, for data_; given back when the call ends.
+  int64_t reserved_bytes_ = 0;
   uint32_t crc_ = 0;
   topos::v1::MapArchiveTrailer trailer_;
   absl::Mutex mutex_;

@@ -53,6 +53,11 @@ ServerMetrics::ServerMetrics(const std::string& version)
                              .Help("Frames waiting in stream queues, all streams")
                              .Register(*registry_)
                              .Add({});
+  import_buffered_bytes_ = &prometheus::BuildGauge()
+                                .Name("topos_import_buffered_bytes")
+                                .Help("Archive bytes ImportMap calls hold before their commit")
+                                .Register(*registry_)
+                                .Add({});
   backpressure_events_ = &prometheus::BuildCounter()
                               .Name("topos_backpressure_events_total")
                               .Help("Times a stream stopped reading because its queue was full")

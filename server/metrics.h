@@ -42,6 +42,8 @@ class ServerMetrics {
   void CountRecognition(bool recognized);
   prometheus::Gauge& active_streams() { return *active_streams_; }
   prometheus::Gauge& stream_queue_depth() { return *stream_queue_depth_; }
+  // Archive bytes ImportMap calls hold before their commit (ByteBudget).
+  prometheus::Gauge& import_buffered_bytes() { return *import_buffered_bytes_; }
   void CountBackpressure() { backpressure_events_->Increment(); }
   // `method`: the RPC's short name ("CreateMap"); `code`: a grpc::StatusCode
   // name ("OK", "NOT_FOUND").
@@ -63,6 +65,7 @@ class ServerMetrics {
   prometheus::Counter* recognitions_learned_;
   prometheus::Gauge* active_streams_;
   prometheus::Gauge* stream_queue_depth_;
+  prometheus::Gauge* import_buffered_bytes_;
   prometheus::Counter* backpressure_events_;
   prometheus::Family<prometheus::Histogram>* rpc_duration_;
   prometheus::Histogram* db_write_duration_;

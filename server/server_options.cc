@@ -122,7 +122,9 @@ std::string ServerUsage() {
          "  [--drain-grace-ms N] [--tls-cert PEM --tls-key PEM [--tls-client-ca PEM]]\n"
          "  [--credentials-file FILE] [--allow-insecure] [--min-free-disk-bytes N]\n"
          "  [--open-session-timeout-ms N] [--idle-session-timeout-ms N|-1]\n"
-         "  [--max-unopened-streams N]\n"
+         "  [--max-unopened-streams N] [--max-archive-bytes N]\n"
+         "  [--max-import-bytes-in-flight N] [--stream-window-bytes N|-1]\n"
+         "  [--grpc-memory-bytes N]\n"
          "Plaintext and open access (no credentials file) are refused on non-loopback\n"
          "addresses unless --allow-insecure. SIGHUP reloads the TLS files and the\n"
          "credentials file.\n"
@@ -185,7 +187,10 @@ absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& con
         {config.keepalive_timeout_ms(), "keepalive_timeout_ms"},
         {config.drain_grace_ms(), "drain_grace_ms"},
         {config.open_session_timeout_ms(), "open_session_timeout_ms"},
-        {config.max_unopened_streams(), "max_unopened_streams"}}) {
+        {config.max_unopened_streams(), "max_unopened_streams"},
+        {config.max_archive_bytes(), "max_archive_bytes"},
+        {config.max_import_bytes_in_flight(), "max_import_bytes_in_flight"},
+        {config.grpc_memory_bytes(), "grpc_memory_bytes"}}) {
     if (absl::Status s = positive(value, name); !s.ok()) return s;
   }
   options.worker_threads = config.worker_threads() > 0
@@ -218,6 +223,16 @@ absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& con
   if (config.max_unopened_streams() > 0) {
     options.limits.max_unopened_streams = config.max_unopened_streams();
   }
+  if (config.max_archive_bytes() > 0) options.limits.max_archive_bytes = config.max_archive_bytes();
+  if (config.max_import_bytes_in_flight() > 0) {
+    options.limits.max_import_bytes_in_flight = config.max_import_bytes_in_flight();
+  }
+  if (config.stream_window_bytes() < -1) {
+    return absl::InvalidArgumentError("stream_window_bytes must be -1 (adaptive) or more");
+  }
+  if (config.stream_window_bytes() == -1) options.stream_window_bytes = 0;
+  if (config.stream_window_bytes() > 0) options.stream_window_bytes = config.stream_window_bytes();
+  if (config.grpc_memory_bytes() > 0) options.grpc_memory_bytes = config.grpc_memory_bytes();
   if (config.tls_cert().empty() != config.tls_key().empty()) {
     return absl::InvalidArgumentError("tls_cert and tls_key go together");
   }

@@ -29,6 +29,10 @@ struct ServerOptions {
   int keepalive_time_ms = 30000;
   int keepalive_timeout_ms = 10000;
   int drain_grace_ms = 5000;
+  // See ServerConfig.stream_window_bytes; 0 = gRPC's adaptive window.
+  int stream_window_bytes = 256 << 10;
+  // See ServerConfig.grpc_memory_bytes; 0 = no quota.
+  int64_t grpc_memory_bytes = 0;
   // See ServerConfig.min_free_disk_bytes; 0 = no reserve.
   int64_t min_free_disk_bytes = 64 << 20;
   ServiceLimits limits;

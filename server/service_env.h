@@ -17,6 +17,7 @@
 #include "absl/time/time.h"
 #include "server/access_control.h"
 #include "server/image_decoder.h"
+#include "server/byte_budget.h"
 #include "server/map_registry.h"
 #include "server/metrics.h"
 #include "server/robot_session.h"
@@ -57,6 +58,11 @@ struct ServiceLimits {
   int max_recognize_frames = 1000;
   // Largest archive ImportMap accepts.
   int64_t max_archive_bytes = int64_t{1} << 30;
+  // Archive bytes all ImportMap calls that have not committed may hold
+  // together (server/byte_budget.h); the chunk that would pass it ends its
+  // call with RESOURCE_EXHAUSTED. A commit briefly adds a parsed copy of its
+  // archive (about as large again) on top.
+  int64_t max_import_bytes_in_flight = int64_t{1} << 30;
   // The gRPC message size limit (ServerOptions::max_message_bytes, set by
   // ToposServer): ExportMap's data chunks stay below it.
   int max_message_bytes = 16 << 20;
@@ -99,7 +105,8 @@ struct ServiceEnv {
         access(access_in),
         limits(limits_in),
         decoder(limits_in.max_image_pixels),
-        slots(limits_in) {}
+        slots(limits_in),
+        import_bytes(limits_in.max_import_bytes_in_flight) {}
 
   MapRegistry* const registry;
   WorkerPool* const pool;
@@ -113,6 +120,8 @@ struct ServiceEnv {
   const ServiceLimits limits;
   const ImageDecoder decoder;
   StreamSlots slots;
+  // What the ImportMap calls in flight buffer, together.
+  ByteBudget import_bytes;
   // Set at the start of drain: new streams get UNAVAILABLE.
   std::atomic<bool> draining{false};
 };

@@ -87,5 +87,27 @@ TEST(ServerOptionsTest, StreamDeadlineFlags) {
   EXPECT_NE(negative.status().message().find("open_session_timeout_ms"), std::string::npos);
 }
 
+TEST(ServerOptionsTest, ImportLimits) {
+  const ServerOptions defaults = ToServerOptions(topos::v1::ServerConfig()).value();
+  EXPECT_EQ(defaults.limits.max_archive_bytes, int64_t{1} << 30);
+  EXPECT_EQ(defaults.limits.max_import_bytes_in_flight, int64_t{1} << 30);
+  auto flags =
+      ParseServerFlags({"--max-archive-bytes", "5000000", "--max-import-bytes-in-flight=7000000"});
+  ASSERT_TRUE(flags.ok()) << flags.status();
+  auto options = ToServerOptions(flags->config);
+  ASSERT_TRUE(options.ok()) << options.status();
+  EXPECT_EQ(options->limits.max_archive_bytes, 5000000);
+  EXPECT_EQ(options->limits.max_import_bytes_in_flight, 7000000);
+  EXPECT_EQ(defaults.stream_window_bytes, 256 << 10);
+  EXPECT_EQ(defaults.grpc_memory_bytes, 0);
+  auto adaptive = ToServerOptions(*ParseServerConfig("stream_window_bytes = -1\n"));
+  ASSERT_TRUE(adaptive.ok()) << adaptive.status();
+  EXPECT_EQ(adaptive->stream_window_bytes, 0);
+  EXPECT_FALSE(ToServerOptions(*ParseServerConfig("stream_window_bytes = -2\n")).ok());
+  auto negative = ToServerOptions(*ParseServerConfig("max_import_bytes_in_flight = -1\n"));
+  ASSERT_FALSE(negative.ok());
+  EXPECT_NE(negative.status().message().find("max_import_bytes_in_flight"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace topos::server
