@@ -1,6 +1,5 @@
 #include "bench/lib/synthetic_site.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -189,19 +188,6 @@ TEST(SyntheticSiteTest, NightHasSensorNoise) {
   };
   EXPECT_GT(roughness(a), 1.5 * roughness(c) * MeanGrey(a) / MeanGrey(c));
   EXPECT_FALSE(SameBytes(a, b));
-}
-
-TEST(SyntheticSiteTest, SmallFramesRenderInMilliseconds) {
-  auto site = SyntheticSite::Create(SmallSite(LightingCondition::kNight));
-  ASSERT_TRUE(site.ok());
-  // Not a measurement (that is BM_SyntheticSite in topos-bench): only a
-  // guard that small renders stay cheap enough for tests. 20 frames of
-  // 160 x 120 take ~40 ms unloaded; the budget leaves room for a busy CI.
-  const auto start = std::chrono::steady_clock::now();
-  for (int i = 0; i < 20; ++i) ASSERT_TRUE(site->Render(i).ok());
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_LT(ms, 1000.0);
 }
 
 // A lateral offset moves every frame sideways by exactly that much (the

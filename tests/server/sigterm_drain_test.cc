@@ -1,12 +1,15 @@
 // SIGTERM of the real topos-server binary while a robot's Navigate stream is
 // open and a watcher is attached: health goes NOT_SERVING (or the port
-// closes) at once, the watcher and the stream end with a status within the
-// drain deadline, the process exits 0, and the same data directory reopens
-// with the same map and places and the robot's session resumable.
+// closes) and the watcher ends while the robot's stream is still in its
+// drain grace period, the stream then ends with a status, the process exits
+// 0, and the same data directory reopens with the same map and places and
+// the robot's session resumable. The test asserts that order, not how many
+// milliseconds each step takes (it prints those; RELIABILITY.md quotes them).
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <map>
 #include <string>
@@ -26,6 +29,8 @@ namespace {
 using topos::v1::NavigateEvent;
 using Clock = std::chrono::steady_clock;
 
+// The robot's open stream ends when this runs out; health and the watcher
+// must change before that (they change at the start of the drain).
 constexpr int kDrainGraceMs = 1500;
 
 using PlaceMembers = std::map<std::string, std::vector<uint64_t>>;
@@ -87,6 +92,10 @@ TEST_F(SigtermDrainTest, SigtermDrainsStreamsExitsZeroAndLosesNothingAcknowledge
   watch_request.set_map(map.name());
   auto watcher = stub->WatchMap(&watch_context, watch_request);
   watcher->WaitForInitialMetadata();
+  // Each step after the SIGTERM takes the next ticket: the order they
+  // happened in, whatever the host's load.
+  std::atomic<int> next_ticket{0};
+  std::atomic<int> watch_ended_ticket{-1};
   grpc::Status watch_status;
   Clock::time_point watch_ended;
   std::thread watch_thread([&] {
@@ -95,6 +104,7 @@ TEST_F(SigtermDrainTest, SigtermDrainsStreamsExitsZeroAndLosesNothingAcknowledge
     }
     watch_status = watcher->Finish();
     watch_ended = Clock::now();
+    watch_ended_ticket = next_ticket++;
   });
 
   // The robot: sends its frames, keeps the stream open.
@@ -124,6 +134,7 @@ TEST_F(SigtermDrainTest, SigtermDrainsStreamsExitsZeroAndLosesNothingAcknowledge
   const PlaceMembers places_before = ListAll(stub.get(), map.name());
   ASSERT_EQ(places_before.size(), 2u);
   ASSERT_EQ(HealthStatus(server->port(), std::chrono::milliseconds(500)), "SERVING");
+  std::atomic<int> stream_ended_ticket{-1};
   grpc::Status stream_status;
   Clock::time_point stream_ended;
   std::thread robot_thread([&] {
@@ -133,31 +144,37 @@ TEST_F(SigtermDrainTest, SigtermDrainsStreamsExitsZeroAndLosesNothingAcknowledge
     }
     stream_status = stream->Finish();
     stream_ended = Clock::now();
+    stream_ended_ticket = next_ticket++;
   });
 
   const Clock::time_point term_at = Clock::now();
   server->Signal(SIGTERM);
+  // Polls until health is anything but SERVING; the 60 s only guards
+  // against a hang.
   std::string health = "SERVING";
-  while (health == "SERVING" && Clock::now() - term_at < std::chrono::seconds(5)) {
+  while (health == "SERVING" && Clock::now() - term_at < std::chrono::seconds(60)) {
     health = HealthStatus(server->port(), std::chrono::milliseconds(500));
   }
+  const int health_ticket = next_ticket++;
   const auto health_after = Clock::now() - term_at;
   EXPECT_NE(health, "SERVING");
-  EXPECT_LT(health_after, std::chrono::seconds(1)) << "health still SERVING after the SIGTERM";
 
-  const int wait_status = server->WaitForExit(kDrainGraceMs + 10000);
+  const int wait_status = server->WaitForExit(kDrainGraceMs + 60000);
   const auto exited_after = Clock::now() - term_at;
   ASSERT_NE(wait_status, -1) << "the server did not exit";
   EXPECT_TRUE(WIFEXITED(wait_status) && WEXITSTATUS(wait_status) == 0) << wait_status;
   robot_thread.join();
   watch_thread.join();
-  // The watcher is ended at the start of the drain; the robot's stream gets
-  // the grace period and then a status.
+  // The watcher is ended at the start of the drain, and health stops
+  // saying SERVING then too; the robot's stream gets the grace period and
+  // then a status, so it ends after both.
   EXPECT_EQ(watch_status.error_code(), grpc::StatusCode::UNAVAILABLE)
       << watch_status.error_message();
-  EXPECT_LT(watch_ended - term_at, std::chrono::milliseconds(kDrainGraceMs));
   EXPECT_FALSE(stream_status.ok());
-  EXPECT_LT(stream_ended - term_at, std::chrono::milliseconds(kDrainGraceMs + 3000));
+  EXPECT_LT(watch_ended_ticket.load(), stream_ended_ticket.load())
+      << "the watcher outlived the robot's stream: it waited for the grace period";
+  EXPECT_LT(health_ticket, stream_ended_ticket.load())
+      << "health still SERVING when the drain's grace period ended";
   std::printf(
       "after SIGTERM: health '%s' after %lld ms, watcher %d after %lld ms, stream %d "
       "('%s') after %lld ms, exit after %lld ms\n",

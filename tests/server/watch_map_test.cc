@@ -18,7 +18,6 @@ namespace topos::testing {
 namespace {
 
 using topos::v1::NavigateEvent;
-using Clock = std::chrono::steady_clock;
 
 // One WatchMap call, read on its own thread until `done` says so or the
 // call ends.
@@ -43,7 +42,6 @@ class Watch {
         }
       }
       status_ = reader_->Finish();
-      ended_at_ = Clock::now();
     });
   }
   ~Watch() {
@@ -55,7 +53,6 @@ class Watch {
   void Join() { thread_.join(); }
   const std::vector<NavigateEvent>& events() const { return events_; }
   const grpc::Status& status() const { return status_; }
-  Clock::time_point ended_at() const { return ended_at_; }
   int Count(NavigateEvent::EventCase kind) const {
     int count = 0;
     for (const auto& event : events_) count += event.event_case() == kind;
@@ -68,7 +65,6 @@ class Watch {
   std::thread thread_;
   std::vector<NavigateEvent> events_;
   grpc::Status status_;
-  Clock::time_point ended_at_;
 };
 
 class WatchMapTest : public ::testing::Test {
@@ -154,15 +150,14 @@ TEST_F(WatchMapTest, DeletingTheMapEndsItsWatchersWithNotFound) {
     return CountIn(events, NavigateEvent::kPlaceLearned) == 1;
   });
 
-  const Clock::time_point deleted_at = Clock::now();
   ASSERT_TRUE(DeleteMap(map.name()).ok());
   doomed.Join();
+  // NOT_FOUND, not DEADLINE_EXCEEDED: the delete ended the watch, not its
+  // 30 s deadline.
   EXPECT_EQ(doomed.status().error_code(), grpc::StatusCode::NOT_FOUND)
       << doomed.status().error_message();
   EXPECT_NE(doomed.status().error_message().find("maps/doomed"), std::string::npos)
       << doomed.status().error_message();
-  // Promptly: the watch's deadline is 30 s; it ended with the delete.
-  EXPECT_LT(doomed.ended_at() - deleted_at, std::chrono::seconds(5));
 
   // Another map's watch goes on and still gets its events.
   SessionResult run = RunSession(stub_.get(), OpenFor(other.name(), "robot-s"),
@@ -178,17 +173,16 @@ TEST_F(WatchMapTest, DeletingTheMapEndsItsWatchersWithNotFound) {
 
 TEST_F(WatchMapTest, DrainEndsWatchersAtOnceNotAfterTheGracePeriod) {
   server_.reset();
-  Start(/*drain_grace_ms=*/10000);
+  // A grace period longer than the watch's 30 s deadline: had the drain
+  // waited it out before ending the watch, the watch would have ended
+  // DEADLINE_EXCEEDED first.
+  Start(/*drain_grace_ms=*/120000);
   const topos::v1::Map map = CreateTestMap(stub_.get(), "drained");
   Watch watch(stub_.get(), map.name(), false, nullptr);
-  const Clock::time_point stop_at = Clock::now();
   server_->Shutdown();
-  const Clock::time_point stopped_at = Clock::now();
   watch.Join();
   EXPECT_EQ(watch.status().error_code(), grpc::StatusCode::UNAVAILABLE)
       << watch.status().error_message();
-  // Nothing else was open, so the drain did not wait out its 10 s.
-  EXPECT_LT(stopped_at - stop_at, std::chrono::seconds(5));
 }
 
 }  // namespace
