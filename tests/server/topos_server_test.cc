@@ -504,34 +504,46 @@ TEST_F(ToposServerTest, ExportImportRoundTripAndChecksum) {
 
 TEST_F(ToposServerTest, WatchMapSeesAnotherRobotsPlaces) {
   const topos::v1::Map map = CreateMap("watched");
+  const auto frames = SyntheticRun({0, 1}, 20, 6, map.descriptor_fingerprint());
+  constexpr int kPlaces = 2;  // SyntheticRun's two scenes, each learned once
   grpc::ClientContext watch_context;
+  // Only a guard against a hang: the reader stops at the last place.
+  watch_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
   topos::v1::WatchMapRequest watch;
   watch.set_map(map.name());
   auto watcher = stub_->WatchMap(&watch_context, watch);
-  // WatchMap registers asynchronously; wait for the stream to be set up by
-  // sending a first place and retrying until an event arrives.
+  // The initial metadata says the watch is registered: every place the
+  // other robot learns from now on reaches it.
+  watcher->WaitForInitialMetadata();
+  // Written by the reader only; read here after the join.
   std::vector<NavigateEvent> seen;
   std::thread reader([&] {
+    int learned = 0;
     NavigateEvent event;
-    while (watcher->Read(&event)) {
+    while (learned < kPlaces && watcher->Read(&event)) {
       seen.push_back(event);
-      if (event.has_place_learned()) break;
+      learned += event.has_place_learned();
     }
   });
-  const auto frames = SyntheticRun({0, 1}, 20, 6, map.descriptor_fingerprint());
-  for (int attempt = 0; attempt < 20; ++attempt) {
-    RunSession(stub_.get(), OpenFor(map.name(), "robot-w"), frames);
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    bool done = false;
-    for (const auto& event : seen) done |= event.has_place_learned();
-    if (done) break;
-  }
-  watch_context.TryCancel();
+  const SessionResult run = RunSession(stub_.get(), OpenFor(map.name(), "robot-w"), frames);
   reader.join();
+  watch_context.TryCancel();
   watcher->Finish().IgnoreError();
-  ASSERT_FALSE(seen.empty());
-  EXPECT_EQ(seen.back().robot_id(), "robot-w");
-  EXPECT_EQ(seen.back().map(), map.name());
+  ASSERT_TRUE(run.status.ok()) << run.status.error_message();
+
+  std::vector<std::string> robot_learned;
+  for (const auto& event : run.events) {
+    if (event.has_place_learned()) robot_learned.push_back(event.place_learned().place());
+  }
+  ASSERT_EQ(robot_learned.size(), static_cast<size_t>(kPlaces));
+  std::vector<std::string> watcher_learned;
+  for (const auto& event : seen) {
+    EXPECT_EQ(event.robot_id(), "robot-w");
+    EXPECT_EQ(event.map(), map.name());
+    if (event.has_place_learned()) watcher_learned.push_back(event.place_learned().place());
+  }
+  // The same places, in the order the robot learned them.
+  EXPECT_EQ(watcher_learned, robot_learned);
 }
 
 TEST_F(ToposServerTest, DeleteMapRefusedWhileARobotNavigates) {
