@@ -1,5 +1,5 @@
 // Per-cell means of the bubble surfaces: the reduced bubble of each channel
-// (original-system.md §1.4 "reduceBubble"), computed at cell resolution.
+// (the original ROS code's "reduceBubble"), computed at cell resolution.
 //
 // The filter bubbles need the mean, over every pan/tilt cell, of each
 // filter's normalised response. The literal route filters the whole image

@@ -1,5 +1,6 @@
 // BubbleDescriptor: the holistic bubble descriptor of one camera frame
-// (thesis appendix A, original-system.md §1), the default DescriptorExtractor.
+// (thesis appendix A, as the original ROS code computes it), the default
+// DescriptorExtractor.
 //
 // Compute(frame) runs, in order:
 //   1. Working size. A frame wider than `working_width` is first resized
@@ -29,8 +30,8 @@
 //      600 without it, 1356 with it, whatever the other options.
 //
 // Hue code, from the 8-bit HSV (H 0..179, S and V 0..255) of the image the
-// hue is taken from, as the original's dead gating loop intended
-// (original-system.md §1.3):
+// hue is taken from, as the original's gating loop intended (that loop
+// edited local copies it never wrote back, so it changed nothing):
 //   V < val_lower               -> 0 (too dark to have a colour)
 //   else S < sat_lower          -> 1 if V < 128, 254 if V < val_upper, else 255
 //   else (chromatic)            -> H + 38 (38..217, clear of the grey codes)

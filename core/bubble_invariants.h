@@ -1,5 +1,5 @@
-// The double-Fourier step of the bubble descriptor (thesis appendix A,
-// original-system.md §1.5): from a reduced bubble surface (one value per
+// The double-Fourier step of the bubble descriptor (thesis appendix A, with
+// the original ROS code's constants): from a reduced bubble surface (one value per
 // integer-degree pan/tilt cell) to its 10 x 10 pan-rotation invariants.
 //
 // For every cell (pan p, tilt t) with value v, rho = v + 1 (RHO_0 = 1), and

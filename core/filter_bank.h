@@ -1,5 +1,5 @@
 // FilterBank: the five spatial filters of the bubble descriptor's intensity
-// block (thesis appendix A and B.2; original-system.md §1.2).
+// block (thesis appendix A and B.2).
 //
 // The original filter files are lost, so the bank is designed here after the
 // Cartesian and non-Cartesian gratings of Gallant's macaque V4 studies, and

@@ -1,5 +1,6 @@
 // PanTiltTable: which bubble cell every pixel of a W x H frame falls in
-// (thesis appendix A, original-system.md §1.4), plus the pan/tilt harmonic
+// (thesis appendix A and B.2.3; the original ROS code's lookup tables),
+// plus the pan/tilt harmonic
 // basis the double-Fourier step needs for those cells.
 //
 // A pixel column j looks in the pan direction

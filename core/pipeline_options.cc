@@ -46,7 +46,7 @@ PipelineOptions ThesisPipelineOptions() {
   o.descriptor.focal_length_px = 466.0;
   o.descriptor.reference_width = 640;
   o.descriptor.gradient_block = false;
-  // Freiburg adaptive-gamma launch values (original-system.md §2.3).
+  // The original ROS code's adaptive-gamma launch values for Freiburg.
   o.detector.min_window_length = 3;
   o.detector.window_close_length = 3;
   o.detector.min_place_frames = 15;

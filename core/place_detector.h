@@ -1,5 +1,6 @@
 // PlaceDetector: incremental place detection on one robot's frame stream
-// (thesis §1.2, §2.8.2; original-system.md §2.1, with its bugs fixed).
+// (thesis §1.2, §2.8.2; the original ROS code's per-frame state machine,
+// with its bugs fixed).
 //
 // The stream is cut into places (maximal runs of coherent informative
 // frames) separated by temporal windows (transitions). Each frame is pushed
@@ -91,7 +92,7 @@
 // places of a stream from subtracting their own mean. A robot that stays in
 // one spot for long pulls the mean towards that spot.
 //
-// Deviations from the original (original-system.md §2.1) and why:
+// Deviations from the original ROS code and why:
 //   - Rule 6b: the original put only R + this frame back, losing the noisy
 //     window's informative frames.
 //   - Rule 7: the original cleared R whenever an incoherent frame extended

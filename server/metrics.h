@@ -1,5 +1,7 @@
-// ServerMetrics: the server's Prometheus metrics (names and labels in the
-// brief and docs/conventions.md B4; every label has a bounded set of values).
+// ServerMetrics: the server's Prometheus metrics (docs/metrics.md lists them;
+// names follow Prometheus's conventions: `topos_` prefix, base units,
+// `_total` counters). No label carries a robot or map id: every label has a
+// bounded set of values.
 //
 // One instance per server; the registry is exposed by the process's single
 // prometheus::Exposer (its destructor costs ~1.3 s, so tests run without

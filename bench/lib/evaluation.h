@@ -94,8 +94,8 @@ struct EvaluationConfig {
   std::vector<IlluminationMethod> methods;
 };
 
-// The thesis's settings for the adaptive-gamma runs (original-system.md
-// §2.3, Fr site: τ_w 3, τ_n 3, τ_κ 0.8, τ_κHue 0.5, τ_μ 0.2, τ_σ 0.001,
+// The thesis's settings for the adaptive-gamma runs (the original ROS code's
+// launch file for the Freiburg site: τ_w 3, τ_n 3, τ_κ 0.8, τ_κHue 0.5, τ_μ 0.2, τ_σ 0.001,
 // τ_p 15; τ_r 1.8 of Table 2.3; f = 466 px at 640).
 EvaluationConfig ThesisConfig();
 // Every core default as it is.

@@ -1,6 +1,6 @@
 // A literal, slow reference implementation of the bubble descriptor, for
-// tests only: it follows the formulas of core/bubble_descriptor.h and
-// original-system.md §1 step by step, with none of the fast path's algebra
+// tests only: it follows the formulas of core/bubble_descriptor.h (thesis
+// appendix A) step by step, with none of the fast path's algebra
 // (full-resolution cv::filter2D per filter, the normalised response per
 // pixel, per-cell means by looping over pixels and looking their angles up
 // with std::atan2, and the double-Fourier sums cell by cell with std::cos and

@@ -1,5 +1,6 @@
 // The documented values of both presets (core/pipeline_options.cc,
-// EVALUATION.md "Map defaults and why", original-system.md §2.3), stated
+// EVALUATION.md "Map defaults and why", the original ROS code's launch
+// files), stated
 // here as numbers: a change of a default must change this test and the
 // documents with it, never silently. The map defaults are issue 9's
 // "before" state; whoever changes one updates EVALUATION.md's table too.
@@ -56,7 +57,8 @@ TEST(PipelineDefaultsTest, ThesisPresetIsTheFreiburgAdaptiveGammaLaunch) {
   EXPECT_DOUBLE_EQ(o.descriptor.focal_length_px, 466.0);
   EXPECT_EQ(o.descriptor.reference_width, 640);
   EXPECT_EQ(o.memory.descriptor_length, 600);
-  // original-system.md §2.3, AdaptiveGamma / Fr: τ_w 3, τ_n 3, τ_κ 0.8,
+  // The original ROS code's adaptive-gamma launch file for the Freiburg
+  // site: τ_w 3, τ_n 3, τ_κ 0.8,
   // τ_κHue 0.5, τ_μ 0.2, τ_σ 0.001; τ_p 15 (all files); τ_r 1.8 (Table 2.3).
   EXPECT_EQ(o.detector.min_window_length, 3);
   EXPECT_EQ(o.detector.window_close_length, 3);
