@@ -46,7 +46,7 @@ struct FrameFeatures {
 // images stay far below it (at most 20.1 over the GardensPoint frames), and
 // it keeps every squared distance of kExtendedDescriptorLength values finite
 // in float: a finite 1e20, say, made a distance infinite and the SLINK
-// insert abort (RELIABILITY.md §11.1).
+// insert abort (RELIABILITY.md §12.1).
 inline constexpr float kMaxDescriptorValue = 1e6f;
 
 // Whether `v` may be a descriptor value: finite and in [0, kMaxDescriptorValue].

@@ -103,7 +103,7 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
 }
 
 // Finite is not enough: a stored 1e20 makes a squared distance infinite and
-// the next learn abort in the SLINK insert (RELIABILITY.md §11.1).
+// the next learn abort in the SLINK insert (RELIABILITY.md §12.1).
 absl::Status CheckDescriptorValues(const google::protobuf::RepeatedField<float>& values,
                                    int length, const std::string& field) {
   if (values.size() != length) {

@@ -139,7 +139,7 @@ TEST(ImageDecoderTest, AnUnstatedSizeIsTakenFromTheHeader) {
   EXPECT_EQ(huge.status().code(), absl::StatusCode::kResourceExhausted);
 }
 
-// Found by image_decoder_fuzzer (RELIABILITY.md §11.1): sides of 2^32 - 1
+// Found by image_decoder_fuzzer (RELIABILITY.md §12.1): sides of 2^32 - 1
 // made width * height overflow int64 and wrap negative, under the limit.
 TEST(ImageDecoderTest, SidesWhoseProductOverflowsAreRefusedByTheLimit) {
   const ImageDecoder decoder(1 << 20);

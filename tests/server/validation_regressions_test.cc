@@ -101,7 +101,7 @@ TEST_F(ValidationRegressionsTest, ARefusedNextFrameIsAcknowledged) {
   EXPECT_EQ(last_ack, 3u);
 }
 
-// Found by fuzzing (memory_state_fuzzer, RELIABILITY.md §11.1): descriptor
+// Found by fuzzing (memory_state_fuzzer, RELIABILITY.md §12.1): descriptor
 // values only had to be finite and >= 0, and a place of 1e20s made a squared
 // distance infinite, so the SLINK insert aborted the whole server. Such
 // frames are now refused by name, and the places around them still learn.
