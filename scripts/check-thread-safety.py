@@ -6,9 +6,9 @@
                                                    test of make test)
 
 GCC ignores the annotations, so on their own they are comments. This parses
-every translation unit of base/, core/, storage/, server/ and client/ that
-takes a lock (its .cc or its .h names absl::Mutex or an ABSL_*LOCK*/GUARDED
-annotation) with clang++ -fsyntax-only -Wthread-safety
+every translation unit of base/, core/, storage/, server/, client/ and bench/
+that takes a lock (its .cc or its .h names absl::Mutex or an
+ABSL_*LOCK*/GUARDED annotation) with clang++ -fsyntax-only -Wthread-safety
 -Werror=thread-safety and the include paths and defines CMake gave the real
 compiler (BUILD_DIR/compile_commands.json). A guarded member touched without
 its mutex, a *Locked method called without it, or a lock left held fails.
@@ -33,7 +33,7 @@ import subprocess
 import sys
 import tempfile
 
-FOLDERS = ("base", "core", "storage", "server", "client")
+FOLDERS = ("base", "core", "storage", "server", "client", "bench")
 LOCKING = re.compile(r"absl::Mutex|ABSL_GUARDED_BY|ABSL_\w*LOCKS_\w*")
 CANARY = """#include "absl/synchronization/mutex.h"
 class Counter {

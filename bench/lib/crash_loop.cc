@@ -9,7 +9,6 @@
 #include <deque>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <random>
 #include <set>
@@ -17,6 +16,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "absl/synchronization/mutex.h"
 #include "bench/lib/spawned_server.h"
 #include "bench/lib/synthetic_descriptors.h"
 #include "grpcpp/grpcpp.h"
@@ -86,6 +86,8 @@ struct AnnouncedPlace {
   std::vector<uint64_t> members;
 };
 
+// Owned by its robot's thread during a round; read by Verify between rounds
+// (after the join).
 struct Robot {
   std::string map_id;
   std::string robot_id;
@@ -122,7 +124,10 @@ class CrashLoop {
       absl::StatusOr<std::unique_ptr<SpawnedServer>> server =
           SpawnedServer::Start(options_.server_binary, options_.data_dir, options_.server_flags);
       if (!server.ok()) return server.status();
-      if (round > 0) ++report_.restarts;
+      if (round > 0) {
+        absl::MutexLock lock(&mu_);
+        ++report_.restarts;
+      }
       const std::string target = (*server)->target();
       if (round == 0) {
         if (absl::Status set_up = SetUp(target); !set_up.ok()) return set_up;
@@ -137,6 +142,7 @@ class CrashLoop {
       RunRound(round, server->get());
       CheckDataDir(absl::StrCat("after kill ", round + 1));
     }
+    absl::MutexLock lock(&mu_);
     return report_;
   }
 
@@ -182,8 +188,11 @@ class CrashLoop {
     return absl::OkStatus();
   }
 
-  void Violation(std::string what) {
-    std::lock_guard<std::mutex> lock(mu_);
+  void Violation(std::string what) ABSL_LOCKS_EXCLUDED(mu_) {
+    absl::MutexLock lock(&mu_);
+    ViolationLocked(std::move(what));
+  }
+  void ViolationLocked(std::string what) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     report_.violations.push_back(std::move(what));
   }
 
@@ -206,20 +215,28 @@ class CrashLoop {
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
     const AdminOp in_flight = op.load();
     const int wait_status = server->KillAndWait(SIGKILL);
-    ++report_.kills;
-    if (!WIFSIGNALED(wait_status) || WTERMSIG(wait_status) != SIGKILL) {
-      Violation(absl::StrCat("round ", round, ": the server had exited before the kill (status ",
-                             wait_status, ")"));
+    {
+      absl::MutexLock lock(&mu_);
+      ++report_.kills;
+      if (!WIFSIGNALED(wait_status) || WTERMSIG(wait_status) != SIGKILL) {
+        ViolationLocked(absl::StrCat("round ", round,
+                                     ": the server had exited before the kill (status ",
+                                     wait_status, ")"));
+      }
+      report_.kills_during_export += in_flight == AdminOp::kExport;
+      report_.kills_during_import += in_flight == AdminOp::kImport;
+      report_.kills_during_delete += in_flight == AdminOp::kDelete;
     }
-    report_.kills_during_export += in_flight == AdminOp::kExport;
-    report_.kills_during_import += in_flight == AdminOp::kImport;
-    report_.kills_during_delete += in_flight == AdminOp::kDelete;
     for (std::thread& thread : threads) thread.join();
     if (options_.log) {
-      options_.log(absl::StrCat("kill ", round + 1, " after ", delay_ms, " ms; frames sent ",
-                                report_.frames_sent, ", places announced ",
-                                report_.places_announced, ", violations ",
-                                report_.violations.size()));
+      std::string line;
+      {
+        absl::MutexLock lock(&mu_);
+        line = absl::StrCat("kill ", round + 1, " after ", delay_ms, " ms; frames sent ",
+                            report_.frames_sent, ", places announced ", report_.places_announced,
+                            ", violations ", report_.violations.size());
+      }
+      options_.log(line);
     }
   }
 
@@ -263,7 +280,7 @@ class CrashLoop {
     uint64_t resend_from = 1;
     if (resuming) {
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        absl::MutexLock lock(&mu_);
         ++report_.sessions_resumed;
       }
       if (!opened.session_opened().resumed()) {
@@ -279,7 +296,7 @@ class CrashLoop {
       }
       resend_from = robot->last_ack > kResendOverlap ? robot->last_ack - kResendOverlap : 1;
     } else {
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       ++report_.sessions_opened;
       robot->token = opened.session_opened().resume_token();
       robot->last_ack = 0;
@@ -305,7 +322,7 @@ class CrashLoop {
                                    " was called a duplicate"));
           }
           if (resuming && sequence <= sent_before) {
-            std::lock_guard<std::mutex> lock(mu_);
+            absl::MutexLock lock(&mu_);
             ++report_.resent_frames_checked;
           }
         } else if (event.has_frame_error()) {
@@ -341,7 +358,7 @@ class CrashLoop {
         all_sent = false;
         break;
       }
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       ++report_.frames_sent;
     }
     if (all_sent) stream->WritesDone();
@@ -358,7 +375,7 @@ class CrashLoop {
       Violation(absl::StrCat(robot->robot_id, ": the finished walk was acknowledged only up to ",
                              robot->last_ack));
     }
-    std::lock_guard<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     robot->finished_acks += static_cast<int64_t>(robot->last_ack);
     robot->token.clear();
     robot->last_ack = 0;
@@ -368,7 +385,7 @@ class CrashLoop {
 
   void Announce(const Robot* robot, const std::string& place,
                 const std::vector<uint64_t>& members) {
-    std::lock_guard<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     auto [it, added] = announced_[robot->map_id].emplace(place, AnnouncedPlace{robot->robot_id,
                                                                                 members});
     if (added) {
@@ -413,7 +430,7 @@ class CrashLoop {
       op->store(AdminOp::kImport);
       MapCopy* copy = nullptr;
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        absl::MutexLock lock(&mu_);
         copies_.push_back(MapCopy{absl::StrCat("copy-", copies_.size()), place_count});
         copy = &copies_.back();
       }
@@ -438,7 +455,7 @@ class CrashLoop {
           return;
         }
         op->store(AdminOp::kNone);
-        std::lock_guard<std::mutex> lock(mu_);
+        absl::MutexLock lock(&mu_);
         copy->exists = true;
         ++report_.imports_acknowledged;
         if (imported.place_count() != place_count) {
@@ -450,7 +467,7 @@ class CrashLoop {
       // Delete the oldest copy beyond the ones kept.
       MapCopy* oldest = nullptr;
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        absl::MutexLock lock(&mu_);
         size_t live = 0;
         for (auto it = copies_.rbegin(); it != copies_.rend(); ++it) {
           if (it->deleted || !it->exists) continue;
@@ -469,11 +486,11 @@ class CrashLoop {
       if (!status.ok()) {
         if (!ServerGone(status)) Violation(absl::StrCat("DeleteMap: ", Describe(status)));
         // Unknown after the kill: Verify finds out.
-        std::lock_guard<std::mutex> lock(mu_);
+        absl::MutexLock lock(&mu_);
         oldest->exists = false;
         return;
       }
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       oldest->deleted = true;
       oldest->exists = false;
       ++report_.deletes_acknowledged;
@@ -481,7 +498,8 @@ class CrashLoop {
   }
 
   // The map resource, or nullopt when NOT_FOUND (a violation otherwise).
-  std::optional<v1::Map> GetMap(v1::Topos::Stub* stub, const std::string& map_id) {
+  std::optional<v1::Map> GetMap(v1::Topos::Stub* stub, const std::string& map_id)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     grpc::ClientContext context;
     context.set_deadline(DeadlineIn(30));
     v1::GetMapRequest request;
@@ -490,7 +508,7 @@ class CrashLoop {
     const grpc::Status status = stub->GetMap(&context, request, &map);
     if (status.error_code() == grpc::StatusCode::NOT_FOUND) return std::nullopt;
     if (!status.ok()) {
-      Violation(absl::StrCat("GetMap ", map_id, " after a restart: ", Describe(status)));
+      ViolationLocked(absl::StrCat("GetMap ", map_id, " after a restart: ", Describe(status)));
       return std::nullopt;
     }
     return map;
@@ -498,7 +516,8 @@ class CrashLoop {
 
   // Every place of `map_id`: name -> member sequence numbers.
   std::map<std::string, std::vector<uint64_t>> ListPlaces(v1::Topos::Stub* stub,
-                                                          const std::string& map_id) {
+                                                          const std::string& map_id)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     std::map<std::string, std::vector<uint64_t>> places;
     std::string token;
     do {
@@ -512,7 +531,8 @@ class CrashLoop {
       v1::ListPlacesResponse response;
       const grpc::Status status = stub->ListPlaces(&context, request, &response);
       if (!status.ok()) {
-        Violation(absl::StrCat("ListPlaces ", map_id, " after a restart: ", Describe(status)));
+        ViolationLocked(
+            absl::StrCat("ListPlaces ", map_id, " after a restart: ", Describe(status)));
         break;
       }
       for (const auto& place : response.places()) {
@@ -524,9 +544,11 @@ class CrashLoop {
     return places;
   }
 
-  // The checks after a restart, before any robot resumes.
-  void Verify(const std::string& target) {
+  // The checks after a restart, before any robot resumes. No other thread
+  // runs then; the lock is held throughout for the annotations' sake.
+  void Verify(const std::string& target) ABSL_LOCKS_EXCLUDED(mu_) {
     auto stub = v1::Topos::NewStub(grpc::CreateChannel(target, grpc::InsecureChannelCredentials()));
+    absl::MutexLock lock(&mu_);
     std::map<std::string, int64_t> acked;
     report_.frames_acknowledged = 0;
     for (const auto& robot : robots_) {
@@ -537,16 +559,16 @@ class CrashLoop {
     for (const auto& [map_id, acked_frames] : acked) {
       const std::optional<v1::Map> map = GetMap(stub.get(), map_id);
       if (!map.has_value()) {
-        Violation(absl::StrCat("map ", map_id, " is gone after a restart"));
+        ViolationLocked(absl::StrCat("map ", map_id, " is gone after a restart"));
         continue;
       }
       int64_t& seen = frame_counts_[map_id];
       if (map->frame_count() < seen) {
-        Violation(absl::StrCat(map_id, ": frame_count went down from ", seen, " to ",
+        ViolationLocked(absl::StrCat(map_id, ": frame_count went down from ", seen, " to ",
                                map->frame_count()));
       }
       if (map->frame_count() < acked_frames) {
-        Violation(absl::StrCat(map_id, ": frame_count ", map->frame_count(), " is below the ",
+        ViolationLocked(absl::StrCat(map_id, ": frame_count ", map->frame_count(), " is below the ",
                                acked_frames, " acknowledged frames"));
       }
       seen = std::max(seen, map->frame_count());
@@ -555,13 +577,13 @@ class CrashLoop {
         ++report_.place_checks;
         const auto it = places.find(name);
         if (it == places.end()) {
-          Violation(absl::StrCat(name, ", announced to ", announced.robot_id, ", is gone"));
+          ViolationLocked(absl::StrCat(name, ", announced to ", announced.robot_id, ", is gone"));
           continue;
         }
         const std::vector<uint64_t>& members = it->second;
         if (members.size() < announced.members.size() ||
             !std::equal(announced.members.begin(), announced.members.end(), members.begin())) {
-          Violation(absl::StrCat(name, " has members [", absl::StrJoin(members, ","),
+          ViolationLocked(absl::StrCat(name, " has members [", absl::StrJoin(members, ","),
                                  "], announced with [", absl::StrJoin(announced.members, ","),
                                  "]"));
         }
@@ -570,16 +592,16 @@ class CrashLoop {
     for (MapCopy& copy : copies_) {
       const std::optional<v1::Map> map = GetMap(stub.get(), copy.map_id);
       if (copy.deleted) {
-        if (map.has_value()) Violation(absl::StrCat(copy.map_id, " was deleted but is back"));
+        if (map.has_value()) ViolationLocked(absl::StrCat(copy.map_id, " was deleted but is back"));
         continue;
       }
       if (!map.has_value()) {
-        if (copy.exists) Violation(absl::StrCat(copy.map_id, " was imported but is gone"));
+        if (copy.exists) ViolationLocked(absl::StrCat(copy.map_id, " was imported but is gone"));
         copy.deleted = true;  // a cut import or delete that did not happen / did
         continue;
       }
       if (map->place_count() != copy.place_count) {
-        Violation(absl::StrCat(copy.map_id, " has ", map->place_count(),
+        ViolationLocked(absl::StrCat(copy.map_id, " has ", map->place_count(),
                                " places, its archive had ", copy.place_count));
       }
       copy.exists = true;
@@ -592,7 +614,10 @@ class CrashLoop {
     std::string output;
     const int wait_status = RunAndCapture(
         {options_.server_binary, "--check-data-dir", options_.data_dir}, &output);
-    ++report_.data_dir_checks;
+    {
+      absl::MutexLock lock(&mu_);
+      ++report_.data_dir_checks;
+    }
     if (!WIFEXITED(wait_status) || WEXITSTATUS(wait_status) != 0) {
       Violation(absl::StrCat("--check-data-dir ", when, " failed: ", output));
     }
@@ -602,12 +627,14 @@ class CrashLoop {
   std::mt19937_64 rng_;
   std::vector<std::unique_ptr<Robot>> robots_;
 
-  std::mutex mu_;  // guards the report, announced_, copies_ and robots' acks
-  CrashLoopReport report_;
+  absl::Mutex mu_;
+  CrashLoopReport report_ ABSL_GUARDED_BY(mu_);
   // Per map: every place a robot was told it learned.
-  std::map<std::string, std::map<std::string, AnnouncedPlace>> announced_;
-  std::map<std::string, int64_t> frame_counts_;
-  std::deque<MapCopy> copies_;  // a deque: pointers stay valid on push_back
+  std::map<std::string, std::map<std::string, AnnouncedPlace>> announced_ ABSL_GUARDED_BY(mu_);
+  // Per map: the highest frame_count seen after a restart (Verify only).
+  std::map<std::string, int64_t> frame_counts_ ABSL_GUARDED_BY(mu_);
+  // A deque: pointers stay valid on push_back.
+  std::deque<MapCopy> copies_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace

@@ -9,13 +9,13 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <mutex>
 #include <sstream>
 #include <thread>
 
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "bench/lib/synthetic_site.h"
 #include "core/bubble_descriptor.h"
 #include "core/map_config.h"
@@ -148,6 +148,23 @@ void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs
   out->status = stream->Finish();
 }
 
+// The first error any of several threads offers. Thread-safe.
+class FirstError {
+ public:
+  void Offer(const absl::Status& status) ABSL_LOCKS_EXCLUDED(mutex_) {
+    absl::MutexLock lock(&mutex_);
+    if (first_.ok()) first_ = status;
+  }
+  absl::Status Get() const ABSL_LOCKS_EXCLUDED(mutex_) {
+    absl::MutexLock lock(&mutex_);
+    return first_;
+  }
+
+ private:
+  mutable absl::Mutex mutex_;
+  absl::Status first_ ABSL_GUARDED_BY(mutex_);
+};
+
 }  // namespace
 
 absl::Status LoadOptions::Validate() const {
@@ -256,8 +273,7 @@ absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::strin
 
   std::atomic<int> next_stream{0};
   std::atomic<int64_t> done{0};
-  std::mutex error_mutex;
-  absl::Status first_error;
+  FirstError first_error;
   const Clock::time_point start = Clock::now();
   const Clock::time_point deadline =
       start + std::chrono::milliseconds(static_cast<int64_t>(duration_s * 1000.0));
@@ -283,8 +299,7 @@ absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::strin
       }
       if (status.ok()) detector->Finish();
       if (!status.ok()) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (first_error.ok()) first_error = status;
+        first_error.Offer(status);
         return;
       }
     }
@@ -292,7 +307,7 @@ absl::StatusOr<PipelineResult> RunInProcessPipeline(const std::vector<std::strin
   std::vector<std::thread> pool;
   for (int t = 0; t < threads; ++t) pool.emplace_back(work);
   for (std::thread& t : pool) t.join();
-  if (!first_error.ok()) return first_error;
+  if (absl::Status error = first_error.Get(); !error.ok()) return error;
   PipelineResult result;
   result.frames = done.load();
   result.wall_s = std::chrono::duration<double>(Clock::now() - start).count();

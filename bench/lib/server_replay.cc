@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <fstream>
 #include <map>
-#include <mutex>
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "base/status_macros.h"
 #include "bench/lib/event_decisions.h"
 #include "client/navigation_client.h"
@@ -44,10 +44,22 @@ absl::StatusOr<std::string> EncodedFrame(const Traversal& t, int index) {
   return bytes.str();
 }
 
-// What one session's events say.
-struct SessionEvents {
-  std::mutex mutex;
-  std::vector<v1::NavigateEvent> events;
+// One session's events, added by the session's reader thread. Thread-safe.
+class SessionEvents {
+ public:
+  void Add(const v1::NavigateEvent& event) ABSL_LOCKS_EXCLUDED(mutex_) {
+    absl::MutexLock lock(&mutex_);
+    events_.push_back(event);
+  }
+  // Every event added so far, in order; the collection is left empty.
+  std::vector<v1::NavigateEvent> Take() ABSL_LOCKS_EXCLUDED(mutex_) {
+    absl::MutexLock lock(&mutex_);
+    return std::move(events_);
+  }
+
+ private:
+  absl::Mutex mutex_;
+  std::vector<v1::NavigateEvent> events_ ABSL_GUARDED_BY(mutex_);
 };
 
 }  // namespace
@@ -103,8 +115,7 @@ absl::StatusOr<EvaluationReport> RunServerEvaluation(const std::vector<Traversal
     TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<client::NavigateStream> session,
                            client->OpenSession(options.map_id, absl::StrCat("eval-", t),
                                                [&collected](const v1::NavigateEvent& e) {
-                                                 std::lock_guard<std::mutex> lock(collected.mutex);
-                                                 collected.events.push_back(e);
+                                                 collected.Add(e);
                                                }));
     for (int f = 0; f < all[t]->size(); ++f) {
       TOPOS_ASSIGN_OR_RETURN(std::string bytes, EncodedFrame(*all[t], f));
@@ -128,9 +139,10 @@ absl::StatusOr<EvaluationReport> RunServerEvaluation(const std::vector<Traversal
       return absl::Status(s.code(), absl::StrCat("server ", options.target, ": traversal ",
                                                  all[t]->name, ": ", s.message()));
     }
-    session.reset();  // joins the reader: `collected` is ours alone from here
+    session.reset();  // joins the reader: no event is added after this
+    const std::vector<v1::NavigateEvent> events = collected.Take();
 
-    for (const v1::NavigateEvent& e : collected.events) {
+    for (const v1::NavigateEvent& e : events) {
       if (e.has_frame_error()) {
         return absl::InvalidArgumentError(
             absl::StrCat("traversal ", all[t]->name, " frame ",
@@ -143,7 +155,7 @@ absl::StatusOr<EvaluationReport> RunServerEvaluation(const std::vector<Traversal
       }
     }
     absl::StatusOr<std::vector<PlaceDecisionRecord>> records =
-        DecisionsFromEvents(collected.events, t, all[t]->size(), &place_ids);
+        DecisionsFromEvents(events, t, all[t]->size(), &place_ids);
     if (!records.ok()) {
       return absl::Status(records.status().code(),
                           absl::StrCat(all[t]->name, ": ", records.status().message()));
