@@ -21,8 +21,8 @@
 #include "core/map_config.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
-#include "opencv2/imgproc.hpp"
 #include "server/topos_server.h"
+#include "tests/bench/panorama_case.h"
 #include "tests/server/navigate_test_util.h"
 #include "tests/support/test_data.h"
 
@@ -194,62 +194,13 @@ TEST(PlaceReplayTest, CountingRuleOnConstructedDecisions) {
   EXPECT_EQ(revisit.false_recognitions, 2);
 }
 
-// The synthetic case of evaluation_test.cc, shortened to what the tables
-// need: panoramas A, B, C with black gaps; the revisit shows A, C, B.
-cv::Mat Panorama(int seed) {
-  cv::Mat image(240, 320 + 20 * 4, CV_8UC3);
-  cv::RNG rng(seed);
-  rng.fill(image, cv::RNG::UNIFORM, 0, 256);
-  cv::GaussianBlur(image, image, cv::Size(0, 0), 6.0);
-  cv::normalize(image, image, 30, 230, cv::NORM_MINMAX);
-  return image;
-}
-
-void AppendPlace(Traversal* t, const cv::Mat& pano, const std::string& label) {
-  for (int j = 0; j < 20; ++j) {
-    t->frames.push_back(pano(cv::Rect(4 * j, 0, 320, 240)).clone());
-    t->place_labels.push_back(label);
-  }
-}
-
-void AppendBlack(Traversal* t) {
-  for (int j = 0; j < 5; ++j) {
-    t->frames.push_back(cv::Mat::zeros(240, 320, CV_8UC3));
-    t->place_labels.push_back("");
-  }
-}
-
-struct Case {
-  std::vector<Traversal> learn, revisit;
-};
-
-Case MakeCase() {
-  const cv::Mat a = Panorama(11), b = Panorama(22), c = Panorama(33);
-  Case k;
-  k.learn.resize(1);
-  k.revisit.resize(1);
-  k.learn[0].name = "learn";
-  k.revisit[0].name = "revisit";
-  AppendPlace(&k.learn[0], a, "A");
-  AppendBlack(&k.learn[0]);
-  AppendPlace(&k.learn[0], b, "B");
-  AppendBlack(&k.learn[0]);
-  AppendPlace(&k.learn[0], c, "C");
-  AppendPlace(&k.revisit[0], a, "A");
-  AppendBlack(&k.revisit[0]);
-  AppendPlace(&k.revisit[0], c, "C");
-  AppendBlack(&k.revisit[0]);
-  AppendPlace(&k.revisit[0], b, "B");
-  return k;
-}
-
 // evaluation_test.cc works the figures out: at tau_r 1.0, three revisit
 // places, all with a counterpart, three recognitions, one true (A); above
 // the largest possible score (2) nothing is recognised and all six places
 // are learned. The detector cuts at the black gaps, so each detected place
 // lies inside one 20-frame run: detection precision and recall 1.
 TEST(EvaluationHarnessTest, TablesOnShortSyntheticSequence) {
-  const Case k = MakeCase();
+  const PanoramaCase k = MakePanoramaCase(/*place_labels=*/true);
   EvaluationConfig config = ThesisConfig();
   config.memory.recognition_threshold = 1.0;
   config.baselines = {"thumbnail"};
@@ -362,7 +313,7 @@ TEST(EvaluationHarnessTest, TablesOnShortSyntheticSequence) {
 // three), so every figure equals the in-process run's: precision and recall
 // 1/3, one true and two false recognitions, detection precision/recall 1.
 TEST(ServerReplayTest, MatchesInProcessRunOnShortSyntheticSequence) {
-  const Case k = MakeCase();
+  const PanoramaCase k = MakePanoramaCase(/*place_labels=*/true);
   EvaluationConfig config = ThesisConfig();
   config.memory.recognition_threshold = 1.0;
   testing::ScratchDir scratch;

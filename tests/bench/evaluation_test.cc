@@ -6,18 +6,14 @@
 
 #include "bench/lib/evaluation_report.h"
 #include "gtest/gtest.h"
-#include "opencv2/imgcodecs.hpp"
-#include "opencv2/imgproc.hpp"
+#include "tests/bench/panorama_case.h"
 #include "tests/support/test_data.h"
 
 namespace topos::bench {
 namespace {
 
-// A hand-made case whose every figure can be worked out on paper.
-//
-// Frames are 320 x 240 crops of three smooth random panoramas A, B, C (the
-// camera pans 4 px per frame), with runs of 5 black (uninformative) frames
-// between them, so the detector cuts exactly there:
+// The hand-made case (tests/bench/panorama_case.h) whose every figure can be
+// worked out on paper. The detector cuts exactly at the black runs:
 //   learn:   A 0-19 | black 20-24 | B 25-44 | black 45-49 | C 50-69
 //   revisit: A 0-19 | black 20-24 | C 25-44 | black 45-49 | B 50-69
 // The revisit frames are byte-identical to the learn frames of the same
@@ -32,27 +28,6 @@ namespace {
 //     to the lowest index, learn frame 20: revisit 20, 21, 22 are within +-2
 //     (3 hits), 23, 24, 45-49 are not. C and B frames find the other
 //     panorama's indices: misses. Recall@1 = 23/70.
-cv::Mat Panorama(int seed) {
-  cv::Mat image(240, 320 + 20 * 4, CV_8UC3);
-  cv::RNG rng(seed);
-  rng.fill(image, cv::RNG::UNIFORM, 0, 256);
-  cv::GaussianBlur(image, image, cv::Size(0, 0), 6.0);
-  // Stretch the blurred noise back to a usable contrast.
-  cv::normalize(image, image, 30, 230, cv::NORM_MINMAX);
-  return image;
-}
-
-std::vector<cv::Mat> Run(const cv::Mat& pano) {
-  std::vector<cv::Mat> frames;
-  for (int j = 0; j < 20; ++j) frames.push_back(pano(cv::Rect(4 * j, 0, 320, 240)).clone());
-  return frames;
-}
-
-void Append(std::vector<cv::Mat>* out, const std::vector<cv::Mat>& frames) {
-  out->insert(out->end(), frames.begin(), frames.end());
-}
-
-std::vector<cv::Mat> Black() { return std::vector<cv::Mat>(5, cv::Mat::zeros(240, 320, CV_8UC3)); }
 
 EvaluationConfig TestConfig() {
   EvaluationConfig config = ThesisConfig();
@@ -64,30 +39,8 @@ EvaluationConfig TestConfig() {
   return config;
 }
 
-struct Case {
-  std::vector<Traversal> learn, revisit;
-};
-
-Case MakeCase() {
-  const cv::Mat a = Panorama(11), b = Panorama(22), c = Panorama(33);
-  Case k;
-  k.learn.resize(1);
-  k.revisit.resize(1);
-  k.learn[0].name = "learn";
-  k.revisit[0].name = "revisit";
-  for (const auto& [traversal, second, third] :
-       {std::tuple{&k.learn[0], b, c}, std::tuple{&k.revisit[0], c, b}}) {
-    Append(&traversal->frames, Run(a));
-    Append(&traversal->frames, Black());
-    Append(&traversal->frames, Run(second));
-    Append(&traversal->frames, Black());
-    Append(&traversal->frames, Run(third));
-  }
-  return k;
-}
-
 TEST(EvaluationTest, HandComputedSyntheticCase) {
-  const Case k = MakeCase();
+  const PanoramaCase k = MakePanoramaCase(/*place_labels=*/false);
   const CorrespondenceTable gt = CorrespondenceTable::ByIndex({70, 70});
   auto report = RunEvaluation(k.learn, k.revisit, gt, TestConfig());
   ASSERT_TRUE(report.ok()) << report.status();
@@ -166,7 +119,7 @@ TEST(EvaluationTest, HandComputedSyntheticCase) {
 TEST(EvaluationTest, CountsMissesWhenNothingIsRecognised) {
   // With tau_r above the largest possible g (2), every revisit place is
   // learned as new: no recognition, recall 0, the map doubles.
-  const Case k = MakeCase();
+  const PanoramaCase k = MakePanoramaCase(/*place_labels=*/false);
   EvaluationConfig config = TestConfig();
   config.memory.recognition_threshold = 2.5;
   config.baselines.clear();
@@ -206,7 +159,7 @@ TEST(EvaluationTest, CorrespondenceCsvByFileName) {
 }
 
 TEST(EvaluationTest, RejectsBadInput) {
-  const Case k = MakeCase();
+  const PanoramaCase k = MakePanoramaCase(/*place_labels=*/false);
   const CorrespondenceTable gt = CorrespondenceTable::ByIndex({70, 70});
   EXPECT_FALSE(RunEvaluation({}, k.revisit, gt, TestConfig()).ok());
   EXPECT_FALSE(RunEvaluation(k.learn, {}, gt, TestConfig()).ok());

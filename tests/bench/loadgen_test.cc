@@ -3,6 +3,7 @@
 // in-process pipeline and /proc readings give plausible figures.
 #include <unistd.h>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -26,34 +27,39 @@ std::vector<std::string> SmallFrames() {
   return jpegs.ok() ? *jpegs : std::vector<std::string>();
 }
 
+// A real topos-server (--worker-threads 2) in a scratch directory, and the
+// frames to send it.
 class LoadgenTest : public ::testing::Test {
  protected:
   void SetUp() override {
     if (::access(ServerBinaryPath().c_str(), X_OK) != 0) {
       GTEST_SKIP() << ServerBinaryPath() << " is not built; build the topos-server target";
     }
+    auto server =
+        SpawnedServer::Start(ServerBinaryPath(), dir_.path().string(), {"--worker-threads", "2"});
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+    jpegs_ = SmallFrames();
+    ASSERT_FALSE(jpegs_.empty());
   }
+
+  ScratchDir dir_;
+  std::unique_ptr<SpawnedServer> server_;
+  std::vector<std::string> jpegs_;
 };
 
 TEST_F(LoadgenTest, EveryFrameOfTwoStreamsGetsAResult) {
-  ScratchDir dir;
-  auto server =
-      SpawnedServer::Start(ServerBinaryPath(), dir.path().string(), {"--worker-threads", "2"});
-  ASSERT_TRUE(server.ok()) << server.status();
-  const std::vector<std::string> jpegs = SmallFrames();
-  ASSERT_FALSE(jpegs.empty());
-
-  absl::StatusOr<ProcessUsage> before = ReadProcessUsage((*server)->pid());
+  absl::StatusOr<ProcessUsage> before = ReadProcessUsage(server_->pid());
   ASSERT_TRUE(before.ok()) << before.status();
   for (bool shared : {false, true}) {
     LoadOptions options;
-    options.target = (*server)->target();
+    options.target = server_->target();
     options.streams = 2;
     options.frames_per_stream = 20;
     options.duration_s = 60;
     options.shared_map = shared;
     options.map_prefix = shared ? "smoke-shared" : "smoke";
-    absl::StatusOr<LoadResult> result = RunLoad(options, jpegs);
+    absl::StatusOr<LoadResult> result = RunLoad(options, jpegs_);
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_EQ(result->failed_streams, 0) << result->first_failure;
     EXPECT_EQ(result->frames_sent, 40);
@@ -63,7 +69,7 @@ TEST_F(LoadgenTest, EveryFrameOfTwoStreamsGetsAResult) {
     EXPECT_GT(result->latency_p50_ms, 0.0);
     EXPECT_GE(result->latency_p99_ms, result->latency_p50_ms);
   }
-  absl::StatusOr<ProcessUsage> after = ReadProcessUsage((*server)->pid());
+  absl::StatusOr<ProcessUsage> after = ReadProcessUsage(server_->pid());
   ASSERT_TRUE(after.ok()) << after.status();
   EXPECT_GT(after->cpu_s, before->cpu_s);  // 80 frames described
   EXPECT_GT(after->peak_rss_kb, 0);
@@ -71,20 +77,14 @@ TEST_F(LoadgenTest, EveryFrameOfTwoStreamsGetsAResult) {
 }
 
 TEST_F(LoadgenTest, PacedStreamsSendAtTheirRateAndEveryFrameGetsAResult) {
-  ScratchDir dir;
-  auto server =
-      SpawnedServer::Start(ServerBinaryPath(), dir.path().string(), {"--worker-threads", "2"});
-  ASSERT_TRUE(server.ok()) << server.status();
-  const std::vector<std::string> jpegs = SmallFrames();
-  ASSERT_FALSE(jpegs.empty());
   LoadOptions options;
-  options.target = (*server)->target();
+  options.target = server_->target();
   options.streams = 3;
   options.frames_per_stream = 8;
   options.duration_s = 60;
   options.fps = 20.0;
   options.map_prefix = "paced";
-  absl::StatusOr<LoadResult> result = RunLoad(options, jpegs);
+  absl::StatusOr<LoadResult> result = RunLoad(options, jpegs_);
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_EQ(result->failed_streams, 0) << result->first_failure;
   EXPECT_EQ(result->frames_sent, 24);
@@ -100,16 +100,12 @@ TEST_F(LoadgenTest, PacedStreamsSendAtTheirRateAndEveryFrameGetsAResult) {
 }
 
 TEST_F(LoadgenTest, ExistingMapIsAClearError) {
-  ScratchDir dir;
-  auto server = SpawnedServer::Start(ServerBinaryPath(), dir.path().string(), {});
-  ASSERT_TRUE(server.ok()) << server.status();
   LoadOptions options;
-  options.target = (*server)->target();
+  options.target = server_->target();
   options.frames_per_stream = 2;
   options.map_prefix = "twice";
-  const std::vector<std::string> jpegs = SmallFrames();
-  ASSERT_TRUE(RunLoad(options, jpegs).ok());
-  absl::StatusOr<LoadResult> again = RunLoad(options, jpegs);
+  ASSERT_TRUE(RunLoad(options, jpegs_).ok());
+  absl::StatusOr<LoadResult> again = RunLoad(options, jpegs_);
   EXPECT_FALSE(again.ok());
   EXPECT_NE(again.status().message().find("twice-0"), std::string::npos) << again.status();
 }

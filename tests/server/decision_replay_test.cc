@@ -49,6 +49,20 @@ int64_t PlaceCount(topos::v1::Topos::Stub* stub) {
   return status.ok() ? map.place_count() : -1;
 }
 
+// Polls GetMap on a channel of its own until the map holds a place
+// (committed to RocksDB), then SIGKILLs `server`. The 60 s only guard
+// against a hang.
+void KillOnceAPlaceIsCommitted(ServerProcess* server) {
+  auto watcher = Connect(server->port());
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (PlaceCount(watcher.get()) < 1 && std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_GE(PlaceCount(watcher.get()), 1);
+  const int wait_status = server->KillAndWait(SIGKILL);
+  ASSERT_TRUE(WIFSIGNALED(wait_status) && WTERMSIG(wait_status) == SIGKILL);
+}
+
 std::vector<std::string> PlaceNames(topos::v1::Topos::Stub* stub) {
   grpc::ClientContext context;
   topos::v1::ListPlacesRequest request;
@@ -94,14 +108,7 @@ TEST(DecisionReplayTest, ADecisionCommittedBeforeAKillIsSentAgainOnResume) {
       *request.mutable_frame() = frames[i];
       ASSERT_TRUE(stream->Write(request));
     }
-    auto watcher = Connect(server->port());
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (PlaceCount(watcher.get()) < 1 && std::chrono::steady_clock::now() < give_up) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    ASSERT_GE(PlaceCount(watcher.get()), 1);
-    const int wait_status = server->KillAndWait(SIGKILL);
-    ASSERT_TRUE(WIFSIGNALED(wait_status) && WTERMSIG(wait_status) == SIGKILL);
+    ASSERT_NO_FATAL_FAILURE(KillOnceAPlaceIsCommitted(server.get()));
     context.TryCancel();  // what was in flight is never read: lost with the robot's link
   }
 
@@ -181,14 +188,7 @@ TEST(DecisionReplayTest, TheClientLibraryDeliversEachDecisionOnceAcrossAKill) {
     for (size_t i = 0; i < first_half; ++i) ASSERT_TRUE((*session)->Send(frames[i]).ok());
   });
   // Committed while the application holds its reader; then the kill.
-  auto watcher = Connect(port);
-  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (PlaceCount(watcher.get()) < 1 && std::chrono::steady_clock::now() < give_up) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ASSERT_GE(PlaceCount(watcher.get()), 1);
-  const int wait_status = server->KillAndWait(SIGKILL);
-  ASSERT_TRUE(WIFSIGNALED(wait_status) && WTERMSIG(wait_status) == SIGKILL);
+  ASSERT_NO_FATAL_FAILURE(KillOnceAPlaceIsCommitted(server.get()));
   // The same port again, so the library's reconnect finds it.
   server = StartServer(data_dir, {"--listen", "127.0.0.1:" + std::to_string(port)});
   ASSERT_NE(server, nullptr);

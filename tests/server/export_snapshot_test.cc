@@ -12,6 +12,7 @@
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 #include "topos/v1/map_archive.pb.h"
 #include "topos/v1/memory_state.pb.h"
@@ -89,19 +90,7 @@ grpc::Status Import(topos::v1::Topos::Stub* stub, const std::string& id,
   return writer->Finish();
 }
 
-class ExportSnapshotTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    auto server = server::ToposServer::Start(LoopbackOptions((dir_.path() / "db").string()));
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
-  }
-
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
-};
+class ExportSnapshotTest : public LoopbackServerTest {};
 
 TEST_F(ExportSnapshotTest, AStalledExportDoesNotHoldUpALearn) {
   const topos::v1::Map map = CreateTestMap(stub_.get(), "big");

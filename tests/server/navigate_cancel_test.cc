@@ -16,6 +16,7 @@
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -28,13 +29,10 @@ using topos::v1::NavigateRequest;
 // after frame kCut, in the middle of place 1.
 constexpr size_t kCut = 36;
 
-class NavigateCancelTest : public ::testing::Test {
+class NavigateCancelTest : public LoopbackServerTest {
  protected:
   void SetUp() override {
-    auto server = server::ToposServer::Start(LoopbackOptions((dir_.path() / "db").string()));
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
+    ASSERT_NO_FATAL_FAILURE(LoopbackServerTest::SetUp());
     map_ = CreateTestMap(stub_.get(), "cancels");
     frames_ = SyntheticRun({0, 1}, 20, 6, map_.descriptor_fingerprint());
   }
@@ -81,9 +79,6 @@ class NavigateCancelTest : public ::testing::Test {
     return learned;
   }
 
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
   topos::v1::Map map_;
   std::vector<topos::v1::Frame> frames_;
 };

@@ -1,5 +1,6 @@
-// Helpers for the loopback gRPC tests of the server: a ToposServer in a
-// scratch directory, synthetic descriptor streams, and a Navigate client.
+// Helpers for the loopback gRPC tests of the server: synthetic descriptor
+// streams and a Navigate client (the server itself:
+// tests/support/loopback_server.h).
 #ifndef TOPOS_TESTS_SERVER_NAVIGATE_TEST_UTIL_H_
 #define TOPOS_TESTS_SERVER_NAVIGATE_TEST_UTIL_H_
 
@@ -12,15 +13,10 @@
 #include "bench/lib/synthetic_descriptors.h"
 #include "grpcpp/grpcpp.h"
 #include "server/topos_server.h"
+#include "tests/support/loopback_server.h"
 #include "topos/v1/topos_service.grpc.pb.h"
 
 namespace topos::testing {
-
-// Options for a server on 127.0.0.1:0 storing in `data_dir`, with a 1 MiB
-// message limit (so oversized messages are cheap to make) and 2 workers.
-server::ServerOptions LoopbackOptions(const std::string& data_dir);
-
-std::unique_ptr<topos::v1::Topos::Stub> Connect(int port);
 
 // See bench/lib/synthetic_descriptors.h.
 using ::topos::bench::SyntheticDescriptor;

@@ -10,6 +10,7 @@
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -17,13 +18,10 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class RoutingHeaderTest : public ::testing::Test {
+class RoutingHeaderTest : public LoopbackServerTest {
  protected:
   void SetUp() override {
-    auto server = server::ToposServer::Start(LoopbackOptions((dir_.path() / "db").string()));
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
+    ASSERT_NO_FATAL_FAILURE(LoopbackServerTest::SetUp());
     fingerprint_ = CreateTestMap(stub_.get(), "lab").descriptor_fingerprint();
     CreateTestMap(stub_.get(), "yard");
   }
@@ -49,9 +47,6 @@ class RoutingHeaderTest : public ::testing::Test {
     }
   }
 
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
   uint64_t fingerprint_ = 0;
 };
 

@@ -6,6 +6,7 @@
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -13,17 +14,11 @@ namespace {
 
 using topos::v1::NavigateEvent;
 
-class SessionStorageTest : public ::testing::Test {
+// The server runs with checkpoint_interval = 4 (LoopbackOptions): a checkpoint
+// every 4 frames, so a checkpoint that grows with the open place shows up
+// quickly.
+class SessionStorageTest : public LoopbackServerTest {
  protected:
-  void SetUp() override {
-    // checkpoint_interval = 4 (LoopbackOptions): a checkpoint every 4 frames,
-    // so a checkpoint that grows with the open place shows up quickly.
-    auto server = server::ToposServer::Start(LoopbackOptions((dir_.path() / "db").string()));
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
-  }
-
   // Bytes written while one robot walks one place of `frames` coherent
   // frames (closed at the half-close, so it is learned), per frame.
   double BytesPerFrameOfOnePlace(const std::string& map_id, int frames) {
@@ -38,10 +33,6 @@ class SessionStorageTest : public ::testing::Test {
                 bytes / frames);
     return bytes / frames;
   }
-
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
 };
 
 // A checkpoint stores each held frame once, not the whole open place again:

@@ -14,6 +14,7 @@
 #include "opencv2/imgcodecs.hpp"
 #include "prometheus/registry.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/health_check.h"
 #include "tests/support/test_data.h"
 
@@ -22,17 +23,11 @@ namespace {
 
 using topos::v1::NavigateEvent;
 
-class ToposServerTest : public ::testing::Test {
+class ToposServerTest : public LoopbackServerTest {
  protected:
-  void SetUp() override { Start(); }
   void TearDown() override { server_.reset(); }
 
-  void Start() {
-    auto server = server::ToposServer::Start(LoopbackOptions((dir_.path() / "db").string()));
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
-  }
+  void Start() { StartServer(LoopbackOptions(data_dir())); }
   void Restart() {
     server_->Shutdown();
     server_.reset();
@@ -88,10 +83,6 @@ class ToposServerTest : public ::testing::Test {
     EXPECT_TRUE(status.ok()) << status.error_message();
     return response;
   }
-
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
 };
 
 TEST_F(ToposServerTest, HealthIsServing) {

@@ -10,6 +10,7 @@
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -17,15 +18,8 @@ namespace {
 
 using topos::v1::NavigateEvent;
 
-class ValidationRegressionsTest : public ::testing::Test {
+class ValidationRegressionsTest : public LoopbackServerTest {
  protected:
-  void SetUp() override {
-    auto server = server::ToposServer::Start(LoopbackOptions((dir_.path() / "db").string()));
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
-  }
-
   grpc::Status CreateWithCamera(const std::string& id, double focal, int working_width,
                                 topos::v1::Map* map) {
     grpc::ClientContext context;
@@ -36,10 +30,6 @@ class ValidationRegressionsTest : public ::testing::Test {
     if (working_width > 0) camera->set_working_width(working_width);
     return stub_->CreateMap(&context, request, map);
   }
-
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
 };
 
 // A refused frame numbered 2^64 - 1 once moved the session's position

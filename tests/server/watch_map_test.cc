@@ -12,6 +12,7 @@
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -67,15 +68,12 @@ class Watch {
   grpc::Status status_;
 };
 
-class WatchMapTest : public ::testing::Test {
+class WatchMapTest : public LoopbackServerTest {
  protected:
   void Start(int drain_grace_ms) {
-    server::ServerOptions options = LoopbackOptions((dir_.path() / "db").string());
+    server::ServerOptions options = LoopbackOptions(data_dir());
     options.drain_grace_ms = drain_grace_ms;
-    auto server = server::ToposServer::Start(options);
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
+    StartServer(options);
   }
   void SetUp() override { Start(500); }
 
@@ -86,10 +84,6 @@ class WatchMapTest : public ::testing::Test {
     topos::v1::DeleteMapResponse response;
     return stub_->DeleteMap(&context, request, &response);
   }
-
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
 };
 
 int CountIn(const std::vector<NavigateEvent>& events, NavigateEvent::EventCase kind) {
