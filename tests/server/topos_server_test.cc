@@ -188,9 +188,11 @@ TEST_F(ToposServerTest, NavigateLearnsPlaces) {
   // Four runs of coherent frames separated by transitions: four places (the
   // last one closes when the stream half-closes).
   EXPECT_EQ(result.Count(NavigateEvent::kPlaceDetected), 4);
+  // Four distinct scenes, each seen once: four learns, no recognition (a
+  // recognition here would merge two different places).
   const int learned = result.Count(NavigateEvent::kPlaceLearned);
-  EXPECT_GE(learned, 3) << "the first three places are always learned";
-  EXPECT_EQ(learned + result.Count(NavigateEvent::kPlaceRecognized), 4);
+  EXPECT_EQ(learned, 4);
+  EXPECT_EQ(result.Count(NavigateEvent::kPlaceRecognized), 0);
   uint64_t last_ack = 0;
   for (const auto& event : result.events) {
     if (!event.has_acknowledgement()) continue;
