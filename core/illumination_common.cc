@@ -57,10 +57,10 @@ ABSL_ATTRIBUTE_ALWAYS_INLINE inline Replaced16 ReplaceValue16(const uint8_t* bgr
   WidenToFloat(cv::v_load(old_value), old);
   Replaced16 out;
   for (int j = 0; j < 4; ++j) {
-    const cv::v_float32x4 new_value = cv::v_min(
-        cv::v_max(cv::v_muladd(cv::v_load(intensity + 4 * j), lanes.scale, lanes.shift),
-                  lanes.zero),
-        lanes.one);
+    const cv::v_float32x4 new_value =
+        cv::v_min(cv::v_max(cv::v_muladd(cv::v_load(intensity + 4 * j), lanes.scale, lanes.shift),
+                            lanes.zero),
+                  lanes.one);
     const cv::v_float32x4 factor = new_value / cv::v_max(old[j], lanes.one);
     const cv::v_float32x4 black = old[j] == lanes.zero;
     out.b[j] = cv::v_select(black, new_value, cv::v_min(b[j] * factor, new_value));

@@ -219,9 +219,8 @@ class CrashLoop {
       absl::MutexLock lock(&mu_);
       ++report_.kills;
       if (!WIFSIGNALED(wait_status) || WTERMSIG(wait_status) != SIGKILL) {
-        ViolationLocked(absl::StrCat("round ", round,
-                                     ": the server had exited before the kill (status ",
-                                     wait_status, ")"));
+        ViolationLocked(absl::StrCat(
+            "round ", round, ": the server had exited before the kill (status ", wait_status, ")"));
       }
       report_.kills_during_export += in_flight == AdminOp::kExport;
       report_.kills_during_import += in_flight == AdminOp::kImport;
@@ -565,11 +564,11 @@ class CrashLoop {
       int64_t& seen = frame_counts_[map_id];
       if (map->frame_count() < seen) {
         ViolationLocked(absl::StrCat(map_id, ": frame_count went down from ", seen, " to ",
-                               map->frame_count()));
+                                     map->frame_count()));
       }
       if (map->frame_count() < acked_frames) {
         ViolationLocked(absl::StrCat(map_id, ": frame_count ", map->frame_count(), " is below the ",
-                               acked_frames, " acknowledged frames"));
+                                     acked_frames, " acknowledged frames"));
       }
       seen = std::max(seen, map->frame_count());
       const auto places = ListPlaces(stub.get(), map_id);
@@ -584,8 +583,8 @@ class CrashLoop {
         if (members.size() < announced.members.size() ||
             !std::equal(announced.members.begin(), announced.members.end(), members.begin())) {
           ViolationLocked(absl::StrCat(name, " has members [", absl::StrJoin(members, ","),
-                                 "], announced with [", absl::StrJoin(announced.members, ","),
-                                 "]"));
+                                       "], announced with [", absl::StrJoin(announced.members, ","),
+                                       "]"));
         }
       }
     }
@@ -602,7 +601,7 @@ class CrashLoop {
       }
       if (map->place_count() != copy.place_count) {
         ViolationLocked(absl::StrCat(copy.map_id, " has ", map->place_count(),
-                               " places, its archive had ", copy.place_count));
+                                     " places, its archive had ", copy.place_count));
       }
       copy.exists = true;
     }

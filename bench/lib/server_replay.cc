@@ -112,11 +112,10 @@ absl::StatusOr<EvaluationReport> RunServerEvaluation(const std::vector<Traversal
 
   for (int t = 0; t < static_cast<int>(all.size()); ++t) {
     SessionEvents collected;
-    TOPOS_ASSIGN_OR_RETURN(std::unique_ptr<client::NavigateStream> session,
-                           client->OpenSession(options.map_id, absl::StrCat("eval-", t),
-                                               [&collected](const v1::NavigateEvent& e) {
-                                                 collected.Add(e);
-                                               }));
+    TOPOS_ASSIGN_OR_RETURN(
+        std::unique_ptr<client::NavigateStream> session,
+        client->OpenSession(options.map_id, absl::StrCat("eval-", t),
+                            [&collected](const v1::NavigateEvent& e) { collected.Add(e); }));
     for (int f = 0; f < all[t]->size(); ++f) {
       TOPOS_ASSIGN_OR_RETURN(std::string bytes, EncodedFrame(*all[t], f));
       absl::StatusOr<ImageHeader> header = ReadImageHeader(bytes);

@@ -14,8 +14,8 @@
 #include "opencv2/imgcodecs.hpp"
 #include "prometheus/registry.h"
 #include "tests/server/navigate_test_util.h"
-#include "tests/support/loopback_server.h"
 #include "tests/support/health_check.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
