@@ -10,6 +10,7 @@
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -40,15 +41,12 @@ struct OpenStream {
   }
 };
 
-class StreamAdmissionTest : public ::testing::Test {
+class StreamAdmissionTest : public LoopbackServerTest {
  protected:
   void SetUp() override {
-    server::ServerOptions options = LoopbackOptions((dir_.path() / "db").string());
+    server::ServerOptions options = LoopbackOptions(data_dir());
     options.limits.max_streams_per_robot = 2;
-    auto server = server::ToposServer::Start(options);
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
+    ASSERT_NO_FATAL_FAILURE(StartServer(options));
     map_ = CreateTestMap(stub_.get(), "admission");
   }
 
@@ -70,9 +68,6 @@ class StreamAdmissionTest : public ::testing::Test {
     return headers;
   }
 
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
   topos::v1::Map map_;
 };
 
