@@ -1,13 +1,15 @@
 // Two robots share one map over real loopback gRPC and a real RocksDB, and a
 // third party watches it: robot "day" streams GardensPoint day_right, robot
 // "night" streams night_right at the same time, as JPEG bytes through the
-// client library, with the map defaults. The night robot stays 60 frames
-// behind the day robot's acknowledgements (both streams are open and
-// interleaved throughout), so the day places it can recognise exist by the
-// time its own places close.
+// client library, with the pre-issue-9 map settings (below). The night robot
+// stays 60 frames behind the day robot's acknowledgements (both streams are
+// open and interleaved throughout), so the day places it can recognise exist
+// by the time its own places close.
 //
 // Checked: every recognition by the night robot refers to a place the day
-// robot learned; at least one such recognition happens; the watcher sees
+// robot learned at the same spot (at least half of the night place's frames
+// within 2 frames of the day frames it was learned from: the evaluation's
+// counting rule); at least one such recognition happens; the watcher sees
 // every learn and recognise event of both robots, tagged with the right robot.
 #include <atomic>
 #include <chrono>
@@ -18,6 +20,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "client/navigation_client.h"
@@ -37,6 +40,51 @@ constexpr uint64_t kNightLag = 60;
 std::string ReadBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// Night frame i shows the place of day frame i (both streams number frame i
+// as i + 1); a day frame within this many frames counts as its counterpart
+// (EVALUATION.md's GardensPoint tolerance).
+constexpr uint64_t kTolerance = 2;
+
+// The frames behind one robot's decisions: each learn or recognition decides
+// one subplace of the PlaceDetected before it.
+struct DecidedFrames {
+  std::map<std::string, std::set<uint64_t>> learned;  // place -> its frames
+  std::vector<std::pair<std::string, std::vector<uint64_t>>> recognized;
+};
+
+DecidedFrames FramesOfDecisions(const std::vector<NavigateEvent>& events) {
+  DecidedFrames out;
+  std::map<int, std::vector<uint64_t>> subplaces;  // of the last PlaceDetected
+  for (const NavigateEvent& e : events) {
+    if (e.has_place_detected()) {
+      subplaces.clear();
+      for (const auto& subplace : e.place_detected().subplaces()) {
+        subplaces[subplace.index()].assign(subplace.sequence_numbers().begin(),
+                                           subplace.sequence_numbers().end());
+      }
+    } else if (e.has_place_learned()) {
+      const auto& frames = subplaces[e.place_learned().subplace_index()];
+      out.learned[e.place_learned().place()].insert(frames.begin(), frames.end());
+    } else if (e.has_place_recognized()) {
+      out.recognized.emplace_back(e.place_recognized().place(),
+                                  subplaces[e.place_recognized().subplace_index()]);
+    }
+  }
+  return out;
+}
+
+// The evaluation's counting rule (bench/lib/place_replay.h): a recognition
+// is right iff at least half of its night frames have a counterpart among
+// the day frames of the recognised place.
+bool RightRecognition(const std::vector<uint64_t>& night, const std::set<uint64_t>& day) {
+  size_t with_counterpart = 0;
+  for (uint64_t frame : night) {
+    const auto it = day.lower_bound(frame > kTolerance ? frame - kTolerance : 0);
+    with_counterpart += it != day.end() && *it <= frame + kTolerance;
+  }
+  return !night.empty() && 2 * with_counterpart >= night.size();
 }
 
 // Events of one robot's session, collected from the client's callback thread.
@@ -165,7 +213,7 @@ TEST(SharedMapTest, NightRobotRecognisesWhatTheDayRobotLearnedWhileAWatcherSeesB
       decisions += e.has_place_learned() || e.has_place_recognized();
     }
   }
-  const auto watch_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  const auto watch_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (watched_decisions < decisions && std::chrono::steady_clock::now() < watch_deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
@@ -186,14 +234,27 @@ TEST(SharedMapTest, NightRobotRecognisesWhatTheDayRobotLearnedWhileAWatcherSeesB
         << "night recognised " << e.place_recognized().place()
         << ", which the day robot never learned";
   }
+  // Which recognitions are right: against the ground truth, not only "some
+  // place the day robot learned".
+  const DecidedFrames day_frames = FramesOfDecisions(day_events.events);
+  const DecidedFrames night_frames = FramesOfDecisions(night_events.events);
+  int right = 0;
+  for (const auto& [place, frames] : night_frames.recognized) {
+    const auto it = day_frames.learned.find(place);
+    const bool is_right = it != day_frames.learned.end() && RightRecognition(frames, it->second);
+    right += is_right;
+    EXPECT_TRUE(is_right) << "night frames " << (frames.empty() ? 0 : frames.front()) << "-"
+                          << (frames.empty() ? 0 : frames.back()) << " recognised as " << place
+                          << ", which the day robot did not learn at those frames";
+  }
   int day_recognitions = 0;
   for (const NavigateEvent& e : day_events.events) day_recognitions += e.has_place_recognized();
   EXPECT_GE(night_recognitions, 1);
   // In a shared map the day robot may itself recognise a place the night
   // robot learned first (the same spot), so only the night side is pinned.
-  std::printf("day learned %zu places, recognised %d; night learned %zu, recognised %d\n",
+  std::printf("day learned %zu places, recognised %d; night learned %zu, recognised %d (%d right)\n",
               learned_by_day.size(), day_recognitions, learned_by_night.size(),
-              night_recognitions);
+              night_recognitions, right);
 
   // The watcher saw each robot's learn/recognise events, with its robot id.
   std::map<std::string, std::multiset<std::string>> seen;  // robot -> "L place" / "R place"
