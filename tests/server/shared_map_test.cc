@@ -252,9 +252,9 @@ TEST(SharedMapTest, NightRobotRecognisesWhatTheDayRobotLearnedWhileAWatcherSeesB
   EXPECT_GE(night_recognitions, 1);
   // In a shared map the day robot may itself recognise a place the night
   // robot learned first (the same spot), so only the night side is pinned.
-  std::printf("day learned %zu places, recognised %d; night learned %zu, recognised %d (%d right)\n",
-              learned_by_day.size(), day_recognitions, learned_by_night.size(),
-              night_recognitions, right);
+  std::printf(
+      "day learned %zu places, recognised %d; night learned %zu, recognised %d (%d right)\n",
+      learned_by_day.size(), day_recognitions, learned_by_night.size(), night_recognitions, right);
 
   // The watcher saw each robot's learn/recognise events, with its robot id.
   std::map<std::string, std::multiset<std::string>> seen;  // robot -> "L place" / "R place"
