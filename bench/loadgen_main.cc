@@ -5,6 +5,7 @@
 //                 [--streams 1,8,32] [--shared-map] [--frames-per-stream 200]
 //                 [--duration 30] [--worker-threads N] [--width 640 --height 480]
 //                 [--gardens-point DIR] [--robots 64 --fps 10]
+//                 [--tls-ca CA.pem [--tls-cert C.pem --tls-key K.pem]] [--token-file F]
 //
 // Saturated (default): for each stream count, N Navigate streams of 640x480
 // JPEGs sent as fast as the server accepts them (gRPC flow control), then
@@ -19,6 +20,12 @@
 // frame's due time to its FrameResult (bench/lib/load_generator.h). The
 // table gives p50/p99/max latency, late frames, and server CPU per frame.
 // Loopback only; every run is bounded by --frames-per-stream and --duration.
+//
+// A secured --server takes the client options of topos-client (TLS, mutual
+// TLS, a bearer token; client/channel_security.h) with the same environment
+// variables (TOPOS_TLS_CA, TOPOS_TOKEN); the token needs the admin role
+// (the run creates its maps). Arguments are parsed with CLI11; --help lists
+// them; a usage error exits with 2, a failed run with 1.
 #include <unistd.h>
 
 #include <chrono>
@@ -29,23 +36,16 @@
 #include <thread>
 #include <vector>
 
+#include "CLI/CLI.hpp"
 #include "absl/status/status.h"
 #include "absl/strings/match.h"
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_split.h"
 #include "base/allocator_tuning.h"
 #include "bench/lib/load_generator.h"
 #include "bench/lib/spawned_server.h"
+#include "client/channel_security.h"
 
 namespace {
-
-constexpr char kUsage[] =
-    "usage: topos-loadgen (--server 127.0.0.1:PORT [--server-pid PID] |\n"
-    "                      --spawn-server PATH --data-dir DIR)\n"
-    "                     [--streams 1,8,32] [--shared-map] [--frames-per-stream 200]\n"
-    "                     [--duration 30] [--worker-threads N] [--width 640 --height 480]\n"
-    "                     [--gardens-point DIR] [--robots 64 --fps 10]\n";
 
 struct Flags {
   std::string server;
@@ -61,73 +61,110 @@ struct Flags {
   int height = 480;
   double fps = 0.0;  // > 0: paced mode
   std::string gardens_point = TOPOS_DATA_DIR "/GardensPointWalking";
+  topos::client::ChannelSecurity security;  // --server only
 };
 
-absl::Status ParseFlags(int argc, char** argv, Flags* flags) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    if (flag == "--help" || flag == "-h") return absl::CancelledError("help");
-    if (flag == "--shared-map") {
-      flags->shared_map = true;
-      continue;
-    }
-    if (i + 1 >= argc) return absl::InvalidArgumentError(absl::StrCat(flag, " needs a value"));
-    const std::string value = argv[++i];
-    auto bad = [&] {
-      return absl::InvalidArgumentError(absl::StrCat("bad value for ", flag, ": '", value, "'"));
-    };
-    if (flag == "--server") {
-      flags->server = value;
-    } else if (flag == "--server-pid") {
-      if (!absl::SimpleAtoi(value, &flags->server_pid)) return bad();
-    } else if (flag == "--spawn-server") {
-      flags->spawn_server = value;
-    } else if (flag == "--data-dir") {
-      flags->data_dir = value;
-    } else if (flag == "--fps") {
-      if (!absl::SimpleAtod(value, &flags->fps) || !(flags->fps > 0.0) || flags->fps > 1000.0) {
-        return bad();
-      }
-    } else if (flag == "--streams" || flag == "--robots") {
-      flags->streams.clear();
-      for (absl::string_view part : absl::StrSplit(value, ',')) {
-        int n = 0;
-        if (!absl::SimpleAtoi(part, &n) || n < 1 || n > 256) return bad();
-        flags->streams.push_back(n);
-      }
-    } else if (flag == "--frames-per-stream") {
-      if (!absl::SimpleAtoi(value, &flags->frames_per_stream)) return bad();
-    } else if (flag == "--duration") {
-      if (!absl::SimpleAtod(value, &flags->duration_s)) return bad();
-    } else if (flag == "--worker-threads") {
-      if (!absl::SimpleAtoi(value, &flags->worker_threads) || flags->worker_threads < 0) {
-        return bad();
-      }
-    } else if (flag == "--width") {
-      if (!absl::SimpleAtoi(value, &flags->width)) return bad();
-    } else if (flag == "--height") {
-      if (!absl::SimpleAtoi(value, &flags->height)) return bad();
-    } else if (flag == "--gardens-point") {
-      flags->gardens_point = value;
-    } else {
-      return absl::InvalidArgumentError(absl::StrCat("unknown flag ", flag));
-    }
+// Parses argv into `flags`. Returns -1 to go on, or the exit code (0 after
+// --help, 2 after a usage error, both printed).
+int ParseFlags(int argc, char** argv, Flags* flags) {
+  CLI::App app{
+      "topos-loadgen: server throughput and latency under N concurrent robot streams "
+      "(bench/lib/load_generator.h)."};
+  app.name("topos-loadgen");
+  app.get_formatter()->column_width(34);
+  CLI::Option* server = app.add_option("--server", flags->server,
+                                       "a running server, 127.0.0.1:PORT or localhost:PORT");
+  app.add_option("--server-pid", flags->server_pid,
+                 "its pid, for the CPU and peak RSS columns (default: not shown)")
+      ->needs(server)
+      ->check(CLI::PositiveNumber);
+  CLI::Option* spawn =
+      app.add_option("--spawn-server", flags->spawn_server,
+                     "start this topos-server binary (plaintext, loopback) for the run")
+          ->check(CLI::ExistingFile)
+          ->excludes(server);
+  app.add_option("--data-dir", flags->data_dir, "the spawned server's data directory")
+      ->needs(spawn);
+  auto streams_help = "stream counts N[,N...], each 1..256 (default 1,8,32)";
+  CLI::Option* streams = app.add_option("--streams", flags->streams, streams_help)
+                             ->delimiter(',')
+                             ->check(CLI::Range(1, 256));
+  app.add_option("--robots", flags->streams, "--streams by another name (paced runs)")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 256))
+      ->excludes(streams);
+  app.add_flag("--shared-map", flags->shared_map, "every stream navigates one map");
+  app.add_option("--frames-per-stream", flags->frames_per_stream,
+                 "frames each stream sends at most (default 200)")
+      ->check(CLI::Range(1, 1000000));
+  app.add_option("--duration", flags->duration_s,
+                 "seconds each stream count runs at most (default 30)")
+      ->check(CLI::Range(0.001, 3600.0));
+  app.add_option("--worker-threads", flags->worker_threads,
+                 "in-process pipeline and spawned server threads (default: cores)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--width", flags->width, "frame width in pixels (default 640)")
+      ->check(CLI::Range(16, 8192));
+  app.add_option("--height", flags->height, "frame height in pixels (default 480)")
+      ->check(CLI::Range(16, 8192));
+  app.add_option("--fps", flags->fps, "paced: frames/s per robot, (0, 1000] (default: saturated)")
+      ->check(CLI::Range(0.001, 1000.0));
+  app.add_option("--gardens-point", flags->gardens_point,
+                 "GardensPointWalking folder for real frames (synthetic frames without it)");
+  app.add_option("--tls-ca", flags->security.tls_ca,
+                 "PEM CA that signed the server's certificate: talk TLS (default: plaintext)")
+      ->envname("TOPOS_TLS_CA")
+      ->check(CLI::ExistingFile)
+      ->excludes(spawn);
+  app.add_option("--tls-cert", flags->security.tls_cert,
+                 "PEM client certificate, for servers that ask for one (mutual TLS)")
+      ->check(CLI::ExistingFile)
+      ->excludes(spawn);
+  app.add_option("--tls-key", flags->security.tls_key, "PEM key of --tls-cert")
+      ->check(CLI::ExistingFile)
+      ->excludes(spawn);
+  app.add_option("--token-file", flags->security.token_file,
+                 "file whose first line is the bearer token (else $TOPOS_TOKEN); admin role")
+      ->check(CLI::ExistingFile)
+      ->excludes(spawn);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::fputs(app.help().c_str(), stdout);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "topos-loadgen: %s\nRun with --help for the options.\n", e.what());
+    return 2;
   }
+  auto usage_error = [](const std::string& message) {
+    std::fprintf(stderr, "topos-loadgen: %s\nRun with --help for the options.\n", message.c_str());
+    return 2;
+  };
   if (flags->server.empty() == flags->spawn_server.empty()) {
-    return absl::InvalidArgumentError("exactly one of --server and --spawn-server is required");
+    return usage_error("exactly one of --server and --spawn-server is required");
   }
   if (!flags->server.empty() && !absl::StartsWith(flags->server, "127.0.0.1:") &&
       !absl::StartsWith(flags->server, "localhost:")) {
-    return absl::InvalidArgumentError(
+    return usage_error(
         absl::StrCat("--server ", flags->server, " is not on 127.0.0.1 (loopback only)"));
   }
   if (!flags->spawn_server.empty() && flags->data_dir.empty()) {
-    return absl::InvalidArgumentError("--spawn-server needs --data-dir");
+    return usage_error("--spawn-server needs --data-dir");
+  }
+  // Half a key pair, a certificate without a CA, or an unreadable token are
+  // the channel's own checks: made here, so they are usage errors too.
+  if (absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials =
+          topos::client::ChannelCredentialsFor(flags->security);
+      !credentials.ok()) {
+    return usage_error(std::string(credentials.status().message()));
+  }
+  if (absl::StatusOr<std::string> token = topos::client::TokenFor(flags->security); !token.ok()) {
+    return usage_error(std::string(token.status().message()));
   }
   if (flags->worker_threads == 0) {
     flags->worker_threads = std::max(1u, std::thread::hardware_concurrency());
   }
-  return absl::OkStatus();
+  return -1;
 }
 
 std::string Format(double value, int decimals) {
@@ -197,6 +234,7 @@ int Run(const Flags& flags) {
     options.duration_s = flags.duration_s;
     options.fps = flags.fps;
     options.map_prefix = absl::StrCat(run_tag, "-s", streams);
+    options.security = flags.security;
 
     absl::StatusOr<topos::bench::ProcessUsage> before =
         pid > 0 ? topos::bench::ReadProcessUsage(pid)
@@ -267,13 +305,6 @@ int main(int argc, char** argv) {
   // allocation costs as the server's workers.
   topos::TuneAllocatorForFrames();
   Flags flags;
-  if (absl::Status s = ParseFlags(argc, argv, &flags); !s.ok()) {
-    if (absl::IsCancelled(s)) {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    std::fprintf(stderr, "topos-loadgen: %s\n%s", std::string(s.message()).c_str(), kUsage);
-    return 2;
-  }
+  if (const int exit_code = ParseFlags(argc, argv, &flags); exit_code >= 0) return exit_code;
   return Run(flags);
 }

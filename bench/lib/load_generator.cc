@@ -17,6 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
 #include "bench/lib/synthetic_site.h"
+#include "client/channel_security.h"
 #include "core/bubble_descriptor.h"
 #include "core/map_config.h"
 #include "core/place_detector.h"
@@ -62,8 +63,9 @@ absl::StatusOr<topos::v1::Map> CreateMap(topos::v1::Topos::Stub* stub, const std
   topos::v1::Map map;
   grpc::Status status = stub->CreateMap(&context, request, &map);
   if (!status.ok()) {
-    return absl::UnavailableError(
-        absl::StrCat("CreateMap(", id, ") failed: ", status.error_message()));
+    // The gRPC code carries over (UNAUTHENTICATED, ALREADY_EXISTS, ...).
+    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
+                        absl::StrCat("CreateMap(", id, ") failed: ", status.error_message()));
   }
   return map;
 }
@@ -71,16 +73,21 @@ absl::StatusOr<topos::v1::Map> CreateMap(topos::v1::Topos::Stub* stub, const std
 void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs,
                const std::string& map_name, int index, int width, int height,
                Clock::time_point start, Clock::time_point stop_sending, StreamOutcome* out) {
-  auto channel = grpc::CreateCustomChannel(options.target, grpc::InsecureChannelCredentials(), [&] {
-    grpc::ChannelArguments args;
-    // One connection per robot, as
-    // separate robots would have.
-    args.SetInt("grpc.use_local_subchannel_pool", 1);
-    args.SetMaxSendMessageSize(64 << 20);
-    args.SetMaxReceiveMessageSize(64 << 20);
-    return args;
-  }());
-  auto stub = topos::v1::Topos::NewStub(channel);
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      client::CreateSecureChannel(options.target, options.security, [&] {
+        grpc::ChannelArguments args;
+        // One connection per robot, as separate robots would have.
+        args.SetInt("grpc.use_local_subchannel_pool", 1);
+        args.SetMaxSendMessageSize(64 << 20);
+        args.SetMaxReceiveMessageSize(64 << 20);
+        return args;
+      }());
+  if (!channel.ok()) {  // RunLoad made one with the same options
+    out->status = grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                               std::string(channel.status().message()));
+    return;
+  }
+  auto stub = topos::v1::Topos::NewStub(*channel);
   grpc::ClientContext context;
   // The hard bound: whatever the server does, the stream ends.
   context.set_deadline(
@@ -199,8 +206,10 @@ absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
   const cv::Mat probe = cv::imdecode(first, cv::IMREAD_UNCHANGED);
   if (probe.empty()) return absl::InvalidArgumentError("jpegs[0] does not decode");
 
-  auto admin = topos::v1::Topos::NewStub(
-      grpc::CreateChannel(options.target, grpc::InsecureChannelCredentials()));
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> admin_channel =
+      client::CreateSecureChannel(options.target, options.security);
+  if (!admin_channel.ok()) return admin_channel.status();
+  auto admin = topos::v1::Topos::NewStub(*admin_channel);
   std::vector<std::string> map_names;
   if (options.shared_map) {
     absl::StatusOr<topos::v1::Map> map =

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "client/channel_security.h"
 
 namespace topos::bench {
 
@@ -45,6 +46,10 @@ struct LoadOptions {
   // Map ids are <map_prefix>-<i> (or <map_prefix>-shared); they must not
   // exist yet on the server.
   std::string map_prefix = "load";
+  // TLS, client certificate and bearer token for a secured server (the
+  // token needs the admin role: the run creates its maps); plaintext
+  // without a token by default.
+  client::ChannelSecurity security;
 
   // OK, or INVALID_ARGUMENT naming the offending field.
   absl::Status Validate() const;

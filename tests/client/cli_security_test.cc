@@ -25,13 +25,6 @@ namespace {
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-std::string PrincipalText(const std::string& name, const server::NewToken& token,
-                          const std::string& grants) {
-  return absl::StrCat("principal { name: \"", name, "\" token { id: \"", token.hash.id(),
-                      "\" salt: \"", token.hash.salt(), "\" sha256: \"", token.hash.sha256(),
-                      "\" } ", grants, " }\n");
-}
-
 class CliSecurityTest : public ::testing::Test {
  protected:
   void SetUp() override {

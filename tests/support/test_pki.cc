@@ -109,4 +109,11 @@ absl::StatusOr<IssuedCertificate> TestPki::Issue(const std::string& name,
   return Loaded(cert, key);
 }
 
+std::string PrincipalText(const std::string& name, const server::NewToken& token,
+                          const std::string& grants) {
+  return absl::StrCat("principal { name: \"", name, "\" token { id: \"", token.hash.id(),
+                      "\" salt: \"", token.hash.salt(), "\" sha256: \"", token.hash.sha256(),
+                      "\" } ", grants, " }\n");
+}
+
 }  // namespace topos::testing

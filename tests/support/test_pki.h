@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "server/credentials.h"
 
 namespace topos::testing {
 
@@ -60,6 +61,11 @@ class TestPki {
 
 // The server certificate most tests want: localhost and 127.0.0.1.
 CertificateRequest LocalhostServer();
+
+// A principal of a server credentials file (server/credentials.h) with
+// `token`'s hash and `grants` (text format), one line.
+std::string PrincipalText(const std::string& name, const server::NewToken& token,
+                          const std::string& grants);
 
 // The text of a file; empty when it cannot be read.
 std::string ReadFileOrEmpty(const std::filesystem::path& path);
