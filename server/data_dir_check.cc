@@ -9,8 +9,10 @@
 #include "absl/strings/str_cat.h"
 #include "server/map_runtime.h"
 #include "server/metrics.h"
+#include "server/place_thumbnail.h"
 #include "storage/map_store.h"
 #include "topos/v1/detector_state.pb.h"
+#include "topos/v1/map_archive.pb.h"
 #include "topos/v1/navigate.pb.h"
 #include "topos/v1/session.pb.h"
 
@@ -20,6 +22,7 @@ namespace {
 using topos::v1::RECORD_KIND_EVENT;
 using topos::v1::RECORD_KIND_PLACE;
 using topos::v1::RECORD_KIND_SESSION;
+using topos::v1::RECORD_KIND_THUMBNAIL;
 
 constexpr char kFrameInfix[] = "/frame/";
 
@@ -51,6 +54,20 @@ absl::Status CheckMap(storage::MapStore* store, const std::string& map_id,
   if (map.place_count() != static_cast<int64_t>(places->size())) {
     problem(absl::StrCat("place_count is ", map.place_count(), " but ", places->size(),
                          " places are stored"));
+  }
+
+  absl::StatusOr<std::vector<storage::StoredRecord>> thumbnails =
+      store->ListRecords(map_id, RECORD_KIND_THUMBNAIL, "", 0);
+  if (!thumbnails.ok()) return thumbnails.status();
+  for (const storage::StoredRecord& record : *thumbnails) {
+    topos::v1::PlaceThumbnailRecord thumbnail;
+    uint64_t id = 0;
+    if (!thumbnail.ParseFromString(record.value) || thumbnail.jpeg().empty() ||
+        thumbnail.jpeg().size() > static_cast<size_t>(kThumbnailMaxBytes)) {
+      problem(absl::StrCat("thumbnail ", record.key, " does not parse as a bounded JPEG"));
+    } else if (!absl::SimpleHexAtoi(record.key, &id) || place_ids.count(id) == 0) {
+      problem(absl::StrCat("thumbnail ", record.key, " is of no stored place"));
+    }
   }
 
   absl::StatusOr<std::vector<storage::StoredRecord>> events =

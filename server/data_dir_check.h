@@ -5,9 +5,9 @@
 // For every map: the map loads as the server would load it (every record
 // parses and the place tree, its one-class models and the places agree:
 // MapRuntime::Load); the Map resource's place_count is the number of place
-// records; every place event names a stored place; every session record
-// and session frame record parses, and every frame record belongs to a
-// stored session.
+// records; every place event and every thumbnail names a stored place, and
+// every thumbnail is a bounded JPEG record; every session record and session
+// frame record parses, and every frame record belongs to a stored session.
 //
 // Opens the store itself, so it refuses (FAILED_PRECONDITION) while a server
 // holds the directory. Thread-compatible: one call at a time per directory.

@@ -17,6 +17,7 @@ using storage::StoredRecord;
 using topos::v1::RECORD_KIND_EVENT;
 using topos::v1::RECORD_KIND_PLACE;
 using topos::v1::RECORD_KIND_SESSION;
+using topos::v1::RECORD_KIND_THUMBNAIL;
 using topos::v1::RECORD_KIND_TREE;
 
 constexpr char kHeaderKey[] = "header";
@@ -68,6 +69,22 @@ RecordWrite DeleteSessionFrame(const std::string& session_id, uint64_t frame_id)
 
 RecordWrite PutEvent(uint64_t event_id, const topos::v1::NavigateEvent& event) {
   return {RECORD_KIND_EVENT, Hex16(event_id), event.SerializeAsString()};
+}
+
+RecordWrite PutThumbnail(uint64_t place_id, const topos::v1::PlaceThumbnailRecord& record) {
+  return {RECORD_KIND_THUMBNAIL, Hex16(place_id), record.SerializeAsString()};
+}
+
+absl::StatusOr<std::optional<topos::v1::PlaceThumbnailRecord>> ReadThumbnail(
+    storage::MapStore* store, const std::string& map_id, uint64_t place_id) {
+  const std::string key = Hex16(place_id);
+  TOPOS_ASSIGN_OR_RETURN(std::optional<std::string> value,
+                         store->GetRecord(map_id, RECORD_KIND_THUMBNAIL, key));
+  if (!value.has_value()) return std::optional<topos::v1::PlaceThumbnailRecord>();
+  TOPOS_ASSIGN_OR_RETURN(
+      topos::v1::PlaceThumbnailRecord record,
+      Parse<topos::v1::PlaceThumbnailRecord>(*value, absl::StrCat("thumbnail ", key)));
+  return std::optional<topos::v1::PlaceThumbnailRecord>(std::move(record));
 }
 
 absl::StatusOr<std::optional<topos::v1::MemoryState>> ReadMemoryState(storage::MapStore* store,

@@ -13,6 +13,8 @@
 //             of the frame id                          (server/session_frames.h)
 //   EVENT     16 hex digits of a per-map counter       topos.v1.NavigateEvent (place
 //                                                      learned or recognised)
+//   THUMBNAIL 16 hex digits of the place id            topos.v1.PlaceThumbnailRecord
+//                                                      (written once, with the place)
 //
 // Hex digits are lower case and fixed width, so key order is id order. The
 // Map resource itself is the store's (MapStore::GetMap, MapWriteBatch::map).
@@ -51,6 +53,7 @@ storage::RecordWrite PutSessionFrame(const std::string& session_id,
                                      const topos::v1::DetectorFrame& frame);
 storage::RecordWrite DeleteSessionFrame(const std::string& session_id, uint64_t frame_id);
 storage::RecordWrite PutEvent(uint64_t event_id, const topos::v1::NavigateEvent& event);
+storage::RecordWrite PutThumbnail(uint64_t place_id, const topos::v1::PlaceThumbnailRecord& record);
 
 // ---- Reads (DATA_LOSS naming the record when one does not parse) -------------
 
@@ -80,6 +83,11 @@ inline constexpr uint64_t kMaxReplayedEvents = 4096;
 absl::StatusOr<std::vector<topos::v1::NavigateEvent>> ReadSessionDecisions(
     storage::MapStore* store, const std::string& map_id, const std::string& session,
     uint64_t after_id, uint64_t upto_id);
+
+// The thumbnail of place `place_id` of map `map_id`, if stored (places
+// learned without images, or before thumbnails existed, have none).
+absl::StatusOr<std::optional<topos::v1::PlaceThumbnailRecord>> ReadThumbnail(
+    storage::MapStore* store, const std::string& map_id, uint64_t place_id);
 
 // Session `session_id` of map `map_id`, if stored.
 absl::StatusOr<std::optional<topos::v1::SessionRecord>> ReadSession(storage::MapStore* store,

@@ -117,10 +117,9 @@ absl::Status MapWriter::AddMemoryWritesLocked(const Decision& decision, int size
   return absl::OkStatus();
 }
 
-absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(const DetectedPlace& place,
-                                                              const std::string& robot_id,
-                                                              const SessionWrite& session,
-                                                              int64_t new_frames) {
+absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(
+    const DetectedPlace& place, const std::string& robot_id, const SessionWrite& session,
+    int64_t new_frames, const topos::v1::PlaceThumbnailRecord* thumbnail) {
   absl::MutexLock lock(&mutex_);
   TOPOS_RETURN_IF_ERROR(WritableLocked());
   const int size_before = memory_->size();
@@ -151,6 +150,9 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(const DetectedPlac
     record.set_last_decision_id(next_event_id_);
     batch.writes.push_back(records::PutSession(record));
     batch.writes.push_back(records::PutEvent(next_event_id_, committed.event));
+    if (learned && thumbnail != nullptr) {
+      batch.writes.push_back(records::PutThumbnail(decision.place_id, *thumbnail));
+    }
   }
   batch.sync = true;
   absl::Status written = build.ok() ? WriteLocked(&batch, new_frames) : build;
@@ -239,28 +241,47 @@ PlaceStats MapWriter::StatsLocked(uint64_t place_id) const {
   return it == stats_.end() ? PlaceStats() : it->second;
 }
 
-absl::StatusOr<topos::v1::Place> MapWriter::GetPlace(uint64_t place_id,
-                                                     topos::v1::PlaceView view) const {
-  absl::ReaderMutexLock lock(&mutex_);
-  const LearnedPlace* place = memory_->place(place_id);
-  if (place == nullptr) {
-    return absl::NotFoundError(absl::StrCat("place ", PlaceName(map_id_, place_id), " not found"));
-  }
-  return PlaceResource(map_id_, *place, StatsLocked(place_id), view);
+absl::Status MapWriter::AddThumbnail(uint64_t place_id, topos::v1::Place* place) const {
+  TOPOS_ASSIGN_OR_RETURN(std::optional<topos::v1::PlaceThumbnailRecord> thumbnail,
+                         records::ReadThumbnail(store_, map_id_, place_id));
+  if (thumbnail.has_value())
+    *place->mutable_thumbnail_jpeg() = std::move(*thumbnail->mutable_jpeg());
+  return absl::OkStatus();
 }
 
-std::vector<ListedPlace> MapWriter::ListPlaces(uint64_t after_id, int limit,
-                                               topos::v1::PlaceView view) const {
-  absl::ReaderMutexLock lock(&mutex_);
-  std::vector<const LearnedPlace*> places;
-  for (const LearnedPlace& place : memory_->places()) {
-    if (place.id > after_id) places.push_back(&place);
+absl::StatusOr<topos::v1::Place> MapWriter::GetPlace(uint64_t place_id,
+                                                     topos::v1::PlaceView view) const {
+  topos::v1::Place out;
+  {
+    absl::ReaderMutexLock lock(&mutex_);
+    const LearnedPlace* place = memory_->place(place_id);
+    if (place == nullptr) {
+      return absl::NotFoundError(
+          absl::StrCat("place ", PlaceName(map_id_, place_id), " not found"));
+    }
+    out = PlaceResource(map_id_, *place, StatsLocked(place_id), view);
   }
-  std::sort(places.begin(), places.end(), [](auto* a, auto* b) { return a->id < b->id; });
+  if (view == topos::v1::PLACE_VIEW_FULL) TOPOS_RETURN_IF_ERROR(AddThumbnail(place_id, &out));
+  return out;
+}
+
+absl::StatusOr<std::vector<ListedPlace>> MapWriter::ListPlaces(uint64_t after_id, int limit,
+                                                               topos::v1::PlaceView view) const {
   std::vector<ListedPlace> out;
-  for (const LearnedPlace* place : places) {
-    if (static_cast<int>(out.size()) >= limit) break;
-    out.push_back({place->id, PlaceResource(map_id_, *place, StatsLocked(place->id), view)});
+  {
+    absl::ReaderMutexLock lock(&mutex_);
+    std::vector<const LearnedPlace*> places;
+    for (const LearnedPlace& place : memory_->places()) {
+      if (place.id > after_id) places.push_back(&place);
+    }
+    std::sort(places.begin(), places.end(), [](auto* a, auto* b) { return a->id < b->id; });
+    for (const LearnedPlace* place : places) {
+      if (static_cast<int>(out.size()) >= limit) break;
+      out.push_back({place->id, PlaceResource(map_id_, *place, StatsLocked(place->id), view)});
+    }
+  }
+  if (view == topos::v1::PLACE_VIEW_FULL) {
+    for (ListedPlace& listed : out) TOPOS_RETURN_IF_ERROR(AddThumbnail(listed.id, &listed.place));
   }
   return out;
 }

@@ -37,6 +37,7 @@
 #include "server/place_views.h"
 #include "storage/map_store.h"
 #include "topos/v1/map.pb.h"
+#include "topos/v1/map_archive.pb.h"
 #include "topos/v1/memory_state.pb.h"
 #include "topos/v1/navigate.pb.h"
 #include "topos/v1/place.pb.h"
@@ -82,11 +83,12 @@ class MapWriter {
   // place, with previous_place_id set to the decided place) and the event in
   // one synced batch, with `new_frames` added to the map's frame count. On a
   // write error the memory is rebuilt from the store and the error
-  // returned: UNAVAILABLE / RESOURCE_EXHAUSTED / DATA_LOSS.
-  absl::StatusOr<CommittedDecision> ObserveAndCommit(const DetectedPlace& place,
-                                                     const std::string& robot_id,
-                                                     const SessionWrite& session,
-                                                     int64_t new_frames);
+  // returned: UNAVAILABLE / RESOURCE_EXHAUSTED / DATA_LOSS. `thumbnail`
+  // (null for none) is stored in the same batch when the place is learned,
+  // and dropped when it is recognised.
+  absl::StatusOr<CommittedDecision> ObserveAndCommit(
+      const DetectedPlace& place, const std::string& robot_id, const SessionWrite& session,
+      int64_t new_frames, const topos::v1::PlaceThumbnailRecord* thumbnail = nullptr);
 
   // Stores a session's state (and the map's frame count) in one batch.
   absl::Status CommitSession(const SessionWrite& session, int64_t new_frames, bool sync);
@@ -106,11 +108,13 @@ class MapWriter {
   topos::v1::Map map() const;
   // Query only.
   absl::StatusOr<Recognition> Recognize(const DetectedPlace& place) const;
-  // NOT_FOUND for an unknown id.
+  // NOT_FOUND for an unknown id. PLACE_VIEW_FULL reads the place's
+  // thumbnail from the store (its errors), without holding the memory.
   absl::StatusOr<topos::v1::Place> GetPlace(uint64_t place_id, topos::v1::PlaceView view) const;
-  // Up to `limit` places with id > after_id, in id order.
-  std::vector<ListedPlace> ListPlaces(uint64_t after_id, int limit,
-                                      topos::v1::PlaceView view) const;
+  // Up to `limit` places with id > after_id, in id order; thumbnails as
+  // GetPlace.
+  absl::StatusOr<std::vector<ListedPlace>> ListPlaces(uint64_t after_id, int limit,
+                                                      topos::v1::PlaceView view) const;
 
  private:
   MapWriter(std::string map_id, PlaceMemoryOptions options, storage::MapStore* store,
@@ -128,6 +132,8 @@ class MapWriter {
   absl::Status WriteLocked(storage::MapWriteBatch* batch, int64_t new_frames)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   PlaceStats StatsLocked(uint64_t place_id) const ABSL_SHARED_LOCKS_REQUIRED(mutex_);
+  // Sets place.thumbnail_jpeg from the stored thumbnail, if there is one.
+  absl::Status AddThumbnail(uint64_t place_id, topos::v1::Place* place) const;
   // broken_, then whether map_'s state takes writes.
   absl::Status WritableLocked() const ABSL_SHARED_LOCKS_REQUIRED(mutex_);
 

@@ -13,6 +13,7 @@
 #include "google/protobuf/util/time_util.h"
 #include "server/describe_frame.h"
 #include "server/navigate_events.h"
+#include "server/place_thumbnail.h"
 #include "server/resource_names.h"
 #include "topos/v1/detector_state.pb.h"
 
@@ -209,13 +210,32 @@ void RobotSession::AddFrameEvent(topos::v1::NavigateEvent event,
   events->push_back(std::move(event));
 }
 
+std::optional<topos::v1::PlaceThumbnailRecord> RobotSession::MakeThumbnail(
+    const DetectedPlace& place) const {
+  const ThumbnailCandidates::Candidate* frame = thumbnails_.Choose(place);
+  if (frame == nullptr) return std::nullopt;
+  // The frame decoded once already (DescribeFrame), so this fails only
+  // where OpenCV's reduced decode does; the place is then shown without one.
+  absl::StatusOr<std::string> jpeg = MakeThumbnailJpeg(frame->encoded);
+  if (!jpeg.ok()) return std::nullopt;
+  topos::v1::PlaceThumbnailRecord thumbnail;
+  thumbnail.set_jpeg(*std::move(jpeg));
+  thumbnail.set_sequence_number(frame->sequence_number);
+  return thumbnail;
+}
+
 absl::Status RobotSession::CommitPlace(const DetectedPlace& place,
                                        std::vector<topos::v1::NavigateEvent>* events) {
   topos::v1::NavigateEvent detected = NewEvent();
   SetPlaceDetected(place, &detected);
-  TOPOS_ASSIGN_OR_RETURN(CommittedDecision committed,
-                         runtime_->writer().ObserveAndCommit(place, record_.robot_id(),
-                                                             SnapshotWrite(), unsaved_frames_));
+  // Made before the map's lock is taken, for every closed place: whether it
+  // is learned (and the thumbnail kept) is only known under the lock.
+  const std::optional<topos::v1::PlaceThumbnailRecord> thumbnail = MakeThumbnail(place);
+  TOPOS_ASSIGN_OR_RETURN(
+      CommittedDecision committed,
+      runtime_->writer().ObserveAndCommit(place, record_.robot_id(), SnapshotWrite(),
+                                          unsaved_frames_, thumbnail ? &*thumbnail : nullptr));
+  if (!place.frame_ids.empty()) thumbnails_.DropThrough(place.frame_ids.back());
   record_.set_previous_place_id(committed.decision.place_id);  // as stored with the decision
   record_.set_last_decision_id(committed.event.decision_id());
   frames_.Commit();
@@ -289,6 +309,9 @@ absl::Status RobotSession::ProcessFrame(const topos::v1::Frame& frame, const Ima
   if (!result.ok()) return refuse(InvalidField("frame", std::string(result.status().message())));
   record_.set_last_processed_sequence_number(frame.sequence_number());
   ++unsaved_frames_;
+  if (result->informative && frame.has_encoded_image()) {
+    thumbnails_.Offer(frame.sequence_number(), frame.encoded_image().data());
+  }
   // Label values in lower case, like "duplicate" and "error".
   metrics_->CountFrame(absl::AsciiStrToLower(FrameStatusName(result->status)));
   frame_result(FrameStatusProto(result->status), &*result);

@@ -3,13 +3,12 @@
 //
 // Frames go through DescribeFrame (decode -> descriptor) -> detector; a
 // place the detector closes goes to MapWriter::ObserveAndCommit with this
-// session's
-// state, so a learned place and the detector state that produced it are
-// stored in one batch. A new session is stored (synced) before its
-// SessionOpened event exists, so a client never holds a resume token the
-// server could forget. Between places the session state is checkpointed
-// every `checkpoint_interval` frames and when the stream ends; an
-// Acknowledgement event follows each durable write. The detector's frames
+// session's state and the place's thumbnail (made from one of its encoded
+// frames, server/place_thumbnail.h), so a learned place, its thumbnail and
+// the detector state that produced it are stored in one batch. A new session is stored (synced)
+// before its SessionOpened event exists, so a client never holds a resume token the server could
+// forget. Between places the session state is checkpointed every `checkpoint_interval` frames and
+// when the stream ends; an Acknowledgement event follows each durable write. The detector's frames
 // are stored once each (server/session_frames.h), so a checkpoint costs
 // what changed, not the whole open place. Each FrameResult and FrameError
 // is also published to the map's watchers that asked for them. After a dropped
@@ -25,6 +24,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +34,8 @@
 #include "server/map_runtime.h"
 #include "server/metrics.h"
 #include "server/session_frames.h"
+#include "server/thumbnail_candidates.h"
+#include "topos/v1/map_archive.pb.h"
 #include "topos/v1/navigate.pb.h"
 #include "topos/v1/session.pb.h"
 
@@ -100,6 +102,9 @@ class RobotSession {
                PlaceDetector detector, SessionFrames frames, bool resumed,
                const SessionOptions& options, ServerMetrics* metrics);
 
+  // The thumbnail of `place` from the kept candidate frames, if any is a
+  // member (server/thumbnail_candidates.h).
+  std::optional<topos::v1::PlaceThumbnailRecord> MakeThumbnail(const DetectedPlace& place) const;
   // Handles a place the detector closed (events + durable commit).
   absl::Status CommitPlace(const DetectedPlace& place,
                            std::vector<topos::v1::NavigateEvent>* events);
@@ -121,6 +126,8 @@ class RobotSession {
   topos::v1::SessionRecord record_;
   PlaceDetector detector_;
   SessionFrames frames_;
+  // Encoded frames of the open place its thumbnail may be made from.
+  ThumbnailCandidates thumbnails_;
   const bool resumed_;
   const SessionOptions options_;
   ServerMetrics* const metrics_;

@@ -45,6 +45,9 @@ constexpr KindFamily kKindFamilies[] = {
     {topos::v1::RECORD_KIND_TREE, "tree"},
     {topos::v1::RECORD_KIND_SESSION, "sessions"},
     {topos::v1::RECORD_KIND_EVENT, "events"},
+    // Added after the others: a DB from before it gets the family (empty)
+    // when opened.
+    {topos::v1::RECORD_KIND_THUMBNAIL, "thumbnails"},
 };
 // Families of retired kinds: "subplaces" (kind 2) was created by every DB
 // but never written; subplaces live inside their place's record.

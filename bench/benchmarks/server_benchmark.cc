@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "bench/lib/load_generator.h"
 #include "bench/lib/synthetic_descriptors.h"
 #include "benchmark/benchmark.h"
 #include "core/frame_features.h"
@@ -14,6 +15,7 @@
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "server/image_decoder.h"
+#include "server/place_thumbnail.h"
 #include "server/topos_server.h"
 #include "storage/map_store.h"
 #include "topos/v1/topos_service.grpc.pb.h"
@@ -57,6 +59,44 @@ void BM_DecodeJpeg(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_DecodeJpeg)->Name("BM_DecodeJpeg/960x540")->Unit(benchmark::kMillisecond);
+
+// What a closed place costs for its thumbnail (server/place_thumbnail.h):
+// one DCT-reduced decode, resize and encode of the chosen frame, against
+// the full decode every frame pays (BM_DecodeJpeg). Arg 2: 0 = noise (the
+// worst case for both), 1 = a GardensPoint day_right frame resized to the
+// size (LoadFrames: synthetic-site frames without the data). Reports the
+// thumbnail's bytes.
+void BM_PlaceThumbnail(benchmark::State& state) {
+  const int width = static_cast<int>(state.range(0));
+  const int height = static_cast<int>(state.range(1));
+  std::string jpeg = NoiseJpeg(width, height);
+  if (state.range(2) == 1) {
+    absl::StatusOr<std::vector<std::string>> frames = bench::LoadFrames(
+        std::string(TOPOS_DATA_DIR) + "/GardensPointWalking", 1, width, height, nullptr);
+    if (!frames.ok() || frames->empty()) {
+      state.SkipWithError("no frame");
+      return;
+    }
+    jpeg = frames->front();
+  }
+  size_t bytes = 0;
+  for (auto _ : state) {
+    absl::StatusOr<std::string> thumbnail = server::MakeThumbnailJpeg(jpeg);
+    if (!thumbnail.ok()) {
+      state.SkipWithError(std::string(thumbnail.status().message()).c_str());
+      return;
+    }
+    bytes = thumbnail->size();
+    benchmark::DoNotOptimize(thumbnail);
+  }
+  state.counters["thumbnail_bytes"] = static_cast<double>(bytes);
+}
+BENCHMARK(BM_PlaceThumbnail)
+    ->ArgNames({"w", "h", "real"})
+    ->Args({640, 480, 0})
+    ->Args({960, 540, 0})
+    ->Args({640, 480, 1})
+    ->Unit(benchmark::kMillisecond);
 
 // A real GardensPoint day frame at the given size as a quality-90 JPEG (the
 // bytes BM_JpegDecode decodes); a noise JPEG when the data is absent.

@@ -183,6 +183,9 @@ void PrintPlace(const v1::Place& place, bool details) {
     std::cout << "  members (sequence numbers): " << absl::StrJoin(sequence, " ") << '\n';
   }
   if (!place.mean().empty()) std::cout << "  mean descriptor: " << place.mean_size() << " values\n";
+  if (!place.thumbnail_jpeg().empty()) {
+    std::cout << "  thumbnail: " << place.thumbnail_jpeg().size() << " bytes of JPEG\n";
+  }
 }
 
 int PlacesList(const GlobalOptions& global, const std::string& map_id, bool full) {

@@ -8,8 +8,10 @@
 // decision log (RECORD_KIND_EVENT records: the PlaceLearned /
 // PlaceRecognized events the server stores with each decision).
 // `--events FILE` takes the decisions from a `stream --events-out` file
-// instead (one session's timeline). The server keeps no frame images, so
-// cards show "no thumbnail".
+// instead (one session's timeline). Each card shows the thumbnail the
+// server keeps of the place (Place.thumbnail_jpeg, full view): one of its
+// frames, at most 96 px; "no thumbnail" for places learned from
+// descriptors or raw pixels, or stored before thumbnails existed.
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -162,6 +164,7 @@ int RunView(const GlobalOptions& global, const std::string& map_arg, const std::
     p.recognised_by.assign(recognised_by[p.id].begin(), recognised_by[p.id].end());
     p.recognitions = place.recognition_count();
     p.learned_at = Time(place.create_time());
+    p.thumbnail_jpeg = place.thumbnail_jpeg();
     if (auto merge = exported->merges.find(p.id); merge != exported->merges.end()) {
       p.merges_into = merge->second.first;
       p.height = merge->second.second;

@@ -82,8 +82,10 @@ TEST_F(CliTest, PlacesListAndShowAfterAStream) {
   ASSERT_EQ(show.exit_code, 0) << show.err;
   const v1::Place full = ParseLine<v1::Place>(Lines(show.out)[0]);
   EXPECT_EQ(full.members_size(), full.member_count());
-  EXPECT_THAT(RunCli(With({"places", "show", "p", "maps/p/places/1"})).out,
-              HasSubstr("members (sequence numbers): "));
+  EXPECT_FALSE(full.thumbnail_jpeg().empty());  // the server's, from the PNG frames
+  const std::string text = RunCli(With({"places", "show", "p", "maps/p/places/1"})).out;
+  EXPECT_THAT(text, HasSubstr("members (sequence numbers): "));
+  EXPECT_THAT(text, HasSubstr(absl::StrCat("thumbnail: ", full.thumbnail_jpeg().size(), " bytes")));
 }
 
 TEST_F(CliTest, WatchSeesAnotherRobotsPlaceEvents) {

@@ -91,6 +91,9 @@ TEST_F(CliTest, MapPageLoadsInABrowserAndShowsEveryPlace) {
   EXPECT_EQ(CheckAttribute(dom, "data-errors"), "0");
   EXPECT_EQ(CheckAttribute(dom, "data-cards"), std::to_string(places));
   EXPECT_EQ(CheckAttribute(dom, "data-leaves"), std::to_string(places));
+  // Every place was learned from image files: each card has the server's
+  // thumbnail, and the browser decoded every one.
+  EXPECT_EQ(CheckAttribute(dom, "data-thumbnails"), std::to_string(places));
   EXPECT_EQ(CheckAttribute(dom, "data-images"), CheckAttribute(dom, "data-thumbnails"));
   for (int id = 1; id <= places; ++id) {
     EXPECT_THAT(dom, HasSubstr(absl::StrCat("id=\"place-", id, "\""))) << id;

@@ -15,6 +15,7 @@
 #include "storage/map_store.h"
 #include "tests/server/navigate_test_util.h"
 #include "tests/support/test_data.h"
+#include "topos/v1/map_archive.pb.h"
 #include "topos/v1/navigate.pb.h"
 
 namespace topos::testing {
@@ -92,6 +93,11 @@ TEST_F(DataDirCheckTest, PlantedDamageIsFound) {
     batch.map_id = "walked";
     batch.writes.push_back(
         {topos::v1::RECORD_KIND_EVENT, "00000000000fffff", ghost.SerializeAsString()});
+    // A thumbnail of a place that was never stored.
+    topos::v1::PlaceThumbnailRecord thumbnail;
+    thumbnail.set_jpeg("\xff\xd8\xff\xd9");
+    batch.writes.push_back(
+        {topos::v1::RECORD_KIND_THUMBNAIL, "00000000000003e7", thumbnail.SerializeAsString()});
     auto map = (*store)->GetMap("copied");
     ASSERT_TRUE(map.ok());
     map->set_place_count(map->place_count() + 1);
@@ -103,12 +109,15 @@ TEST_F(DataDirCheckTest, PlantedDamageIsFound) {
   }
   absl::StatusOr<server::DataDirReport> report = server::CheckDataDir(data_dir());
   ASSERT_TRUE(report.ok()) << report.status();
-  ASSERT_EQ(report->problems.size(), 2u);  // maps in id order: copied, walked
+  ASSERT_EQ(report->problems.size(), 3u);  // maps in id order: copied, walked
   EXPECT_NE(report->problems[0].find("map copied: place_count is"), std::string::npos)
       << report->problems[0];
-  EXPECT_NE(report->problems[1].find("maps/walked/places/999, which is not stored"),
+  EXPECT_NE(report->problems[1].find("thumbnail 00000000000003e7 is of no stored place"),
             std::string::npos)
       << report->problems[1];
+  EXPECT_NE(report->problems[2].find("maps/walked/places/999, which is not stored"),
+            std::string::npos)
+      << report->problems[2];
 }
 
 TEST_F(DataDirCheckTest, ADirectoryInUseOrMissingIsRefused) {

@@ -115,7 +115,7 @@ TEST_F(MapWriterTest, AFailedWriteLeavesTheMemoryAsStored) {
   // The memory learned place 2, then was rebuilt from the store.
   EXPECT_EQ(writer->map().place_count(), 1);
   EXPECT_EQ(writer->map().frame_count(), 20);
-  EXPECT_EQ(writer->ListPlaces(0, 10, topos::v1::PLACE_VIEW_BASIC).size(), 1u);
+  EXPECT_EQ(writer->ListPlaces(0, 10, topos::v1::PLACE_VIEW_BASIC)->size(), 1u);
   EXPECT_EQ(store_->GetRecord("m", topos::v1::RECORD_KIND_EVENT, "0000000000000002")->has_value(),
             false);
 
@@ -132,7 +132,7 @@ TEST_F(MapWriterTest, AFailedWriteLeavesTheMemoryAsStored) {
   std::unique_ptr<MapWriter> reloaded = Load();
   ASSERT_NE(reloaded, nullptr);
   EXPECT_EQ(reloaded->map().place_count(), 2);
-  EXPECT_EQ(reloaded->ListPlaces(0, 10, topos::v1::PLACE_VIEW_BASIC).size(), 2u);
+  EXPECT_EQ(reloaded->ListPlaces(0, 10, topos::v1::PLACE_VIEW_BASIC)->size(), 2u);
 }
 
 TEST_F(MapWriterTest, WritesPastTheByteBudgetFailAndChangeNothing) {

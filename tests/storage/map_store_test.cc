@@ -18,6 +18,7 @@ using topos::testing::ScratchDir;
 using topos::v1::RECORD_KIND_EVENT;
 using topos::v1::RECORD_KIND_PLACE;
 using topos::v1::RECORD_KIND_SESSION;
+using topos::v1::RECORD_KIND_THUMBNAIL;
 using topos::v1::RECORD_KIND_TREE;
 
 std::string DbPath(const ScratchDir& dir) { return (dir.path() / "db").string(); }
@@ -206,22 +207,22 @@ TEST(MapStoreTest, DeleteMapRemovesEveryKeyAndLeavesOthers) {
       ASSERT_TRUE(store->CreateMap(id, MakeMap(id), std::string("req-") + id).ok());
       MapWriteBatch batch;
       batch.map_id = id;
-      for (auto kind :
-           {RECORD_KIND_PLACE, RECORD_KIND_TREE, RECORD_KIND_SESSION, RECORD_KIND_EVENT}) {
+      for (auto kind : {RECORD_KIND_PLACE, RECORD_KIND_TREE, RECORD_KIND_SESSION, RECORD_KIND_EVENT,
+                        RECORD_KIND_THUMBNAIL}) {
         batch.writes.push_back({kind, "k1", std::string("v")});
         batch.writes.push_back({kind, "k2", std::string("v")});
       }
       ASSERT_TRUE(store->Write(batch).ok());
     }
-    EXPECT_EQ(*store->CountKeys("doomed"), 9);
+    EXPECT_EQ(*store->CountKeys("doomed"), 11);
     ASSERT_TRUE(store->DeleteMap("doomed").ok());
     EXPECT_EQ(*store->CountKeys("doomed"), 0);
-    EXPECT_EQ(*store->CountKeys("kept"), 9);
+    EXPECT_EQ(*store->CountKeys("kept"), 11);
   }
   // Look at the raw DB too, without the store's own accounting.
   RawDb raw(path);
   EXPECT_EQ(raw.CountKeys("doomed", "doomed/"), 0);
-  EXPECT_EQ(raw.CountKeys("kept", "kept/"), 9);
+  EXPECT_EQ(raw.CountKeys("kept", "kept/"), 11);
   EXPECT_EQ(raw.CountKeys("request/req-doomed", "map_request/doomed"), 0);
 }
 
@@ -335,6 +336,38 @@ TEST(MapStoreTest, TheRetiredSubplacesFamilyIsDroppedAndTheRestKept) {
   ASSERT_TRUE(rocksdb::DB::ListColumnFamilies(rocksdb::DBOptions(), path, &families).ok());
   EXPECT_EQ(std::count(families.begin(), families.end(), "subplaces"), 0);
   EXPECT_EQ(std::count(families.begin(), families.end(), "places"), 1);
+}
+
+TEST(MapStoreTest, ADbFromBeforeThumbnailsOpensAndGainsTheFamily) {
+  ScratchDir dir;
+  const std::string path = DbPath(dir);
+  {
+    auto store = OpenOrDie(path);
+    ASSERT_TRUE(store->CreateMap("m", MakeMap("m"), "").ok());
+    MapWriteBatch batch;
+    batch.map_id = "m";
+    batch.writes.push_back({RECORD_KIND_PLACE, "1", std::string("p1")});
+    ASSERT_TRUE(store->Write(batch).ok());
+  }
+  {
+    // What a build before RECORD_KIND_THUMBNAIL left: no thumbnails family.
+    RawDb raw(path);
+    ASSERT_TRUE(raw.db()->DropColumnFamily(raw.Family("thumbnails")).ok());
+  }
+  std::vector<std::string> families;
+  ASSERT_TRUE(rocksdb::DB::ListColumnFamilies(rocksdb::DBOptions(), path, &families).ok());
+  ASSERT_EQ(std::count(families.begin(), families.end(), "thumbnails"), 0);
+  {
+    auto store = OpenOrDie(path);
+    ASSERT_NE(store, nullptr);
+    EXPECT_EQ(store->GetRecord("m", RECORD_KIND_PLACE, "1")->value_or(""), "p1");
+    EXPECT_FALSE(store->GetRecord("m", RECORD_KIND_THUMBNAIL, "1")->has_value());
+    MapWriteBatch batch;
+    batch.map_id = "m";
+    batch.writes.push_back({RECORD_KIND_THUMBNAIL, "1", std::string("jpeg")});
+    ASSERT_TRUE(store->Write(batch).ok());
+    EXPECT_EQ(store->GetRecord("m", RECORD_KIND_THUMBNAIL, "1")->value_or(""), "jpeg");
+  }
 }
 
 TEST(MapStoreTest, SecondOpenOfTheSameDirectoryIsRefused) {
