@@ -1,6 +1,7 @@
 """The `topos` Python module against a real topos-server process: map CRUD,
-a Navigate session of numpy frames and one of PNG files (topos-sim's walk),
-the events it yields, places, recognition and health.
+map states, a Navigate session of numpy frames, one of PNG files (topos-sim's
+walk) and one of precomputed descriptors, the events they yield, places
+(with their thumbnails), recognition and health.
 
 Run by ctest (python_topos_client) with Debian's /usr/bin/python3,
 PYTHONPATH=build/python and TOPOS_BINARY_DIR=build; exits 77 (skipped) when
@@ -148,6 +149,101 @@ class ToposClientTest(unittest.TestCase):
         self.assertEqual(unknown.exception.code, grpc.StatusCode.NOT_FOUND)
         with self.assertRaises(TypeError):
             topos.client.encoded_frame(1, "a string")
+
+    def test_map_states_refuse_and_allow_writes(self):
+        self.client.get_or_create_map("frozen")
+        read_only = self.client.set_map_state("frozen", "read-only", reason="survey done")
+        self.assertEqual(read_only.state, map_pb2.MAP_STATE_READ_ONLY)
+        self.assertEqual(read_only.state_reason, "survey done")
+        self.assertEqual(self.client.get_map("frozen").state, map_pb2.MAP_STATE_READ_ONLY)
+        with self.assertRaises(topos.Error) as refused:
+            self.client.session("frozen", robot_id="py-late")
+        self.assertEqual(refused.exception.code, grpc.StatusCode.FAILED_PRECONDITION)
+        self.assertIn("frozen", refused.exception.details)
+        moving = self.client.set_map_state("frozen", map_pb2.MAP_STATE_MOVING, reason="to b")
+        self.assertEqual(moving.state, map_pb2.MAP_STATE_MOVING)
+        with self.assertRaises(topos.Error) as undeletable:
+            self.client.delete_map("frozen")
+        self.assertEqual(undeletable.exception.code, grpc.StatusCode.FAILED_PRECONDITION)
+        active = self.client.set_map_state("frozen", "active")
+        self.assertEqual(active.state, map_pb2.MAP_STATE_ACTIVE)
+        self.assertEqual(active.state_reason, "")  # cleared
+        with self.client.session("frozen", robot_id="py-late") as session:
+            session.send(textured_frames(1, seed=3)[0])
+        self.assertTrue([e for e in session.events() if e.HasField("frame_result")])
+        for bad in ("frozen-solid", map_pb2.MAP_STATE_UNSPECIFIED, 42):
+            with self.assertRaises(ValueError):
+                self.client.set_map_state("frozen", bad)
+        with self.assertRaises(topos.Error) as unknown:
+            self.client.set_map_state("no-such-map", "active")
+        self.assertEqual(unknown.exception.code, grpc.StatusCode.NOT_FOUND)
+
+    def test_descriptor_session_learns_places_the_server_checks(self):
+        # A map of the default configuration that learned from images.
+        self.client.get_or_create_map("descriptor-source")
+        with self.client.session("descriptor-source", robot_id="py-source") as session:
+            for data in self.walk_files():
+                session.send(data)
+        list(session.events())
+        source = self.client.list_places("descriptor-source", full=True)
+        self.assertTrue(source)
+        # Places learned from images carry their thumbnail (a JPEG) in the
+        # full view only.
+        self.assertTrue(all(p.thumbnail_jpeg.startswith(b"\xff\xd8") for p in source))
+        self.assertFalse(any(p.thumbnail_jpeg for p in self.client.list_places("descriptor-source")))
+
+        # Descriptors as bench/lib/synthetic_descriptors.cc makes them: near
+        # identical within a place, wild in the transitions; the coherency
+        # detector cuts them at the transitions.
+        config = map_pb2.MapConfig()
+        config.detector.segmentation = map_pb2.SEGMENTATION_COHERENCY
+        created = self.client.create_map("descriptors", config=config)
+        fingerprint = self.client.descriptor_fingerprint("descriptors")
+        self.assertEqual(fingerprint, created.descriptor_fingerprint)
+        self.assertEqual(fingerprint, self.client.get_map("descriptor-source").descriptor_fingerprint)
+        # The default layout: 600 bubble values and the 756-value gradient
+        # block (core/frame_features.h, kExtendedDescriptorLength).
+        length = 1356
+        rng = numpy.random.default_rng(11)
+        index = numpy.arange(length, dtype=numpy.float32)
+
+        def place_descriptor(place):
+            return (2.0 + 1.5 * (1.0 + numpy.sin(0.37 * index * (place + 1) + place))
+                    + rng.uniform(-0.02, 0.02, length)).astype(numpy.float32)
+
+        with self.client.session("descriptors", robot_id="py-thin-link") as session:
+            for place in range(3):
+                for _ in range(20):
+                    session.send_descriptor(place_descriptor(place), 0.5, 0.05)
+                for _ in range(6):
+                    session.send_descriptor(rng.uniform(0.2, 8.0, length), 0.5, 0.05)
+            # Checked by the client before anything is sent: the robot's own
+            # configuration, the values' range and shape.
+            with self.assertRaises(topos.Error) as other_config:
+                session.send_descriptor(place_descriptor(0), 0.5, 0.05,
+                                        fingerprint=fingerprint ^ 1)
+            self.assertEqual(other_config.exception.code, grpc.StatusCode.FAILED_PRECONDITION)
+            for values in (numpy.full(length, numpy.nan), numpy.full(length, 2e6),
+                           numpy.ones((2, length)), []):
+                with self.assertRaises(ValueError):
+                    session.send_descriptor(values, 0.5, 0.05)
+            with self.assertRaises(ValueError):
+                session.send_descriptor(place_descriptor(0), 1.5, 0.05)
+            # The length is the server's check: a FrameError naming the field.
+            short = session.send_descriptor(place_descriptor(0)[:-1], 0.5, 0.05)
+        events = list(session.events())
+        errors = [e.frame_error for e in events if e.HasField("frame_error")]
+        self.assertEqual([(e.sequence_number, e.field) for e in errors],
+                         [(short, "frame.precomputed_descriptor.values")], errors[:1])
+        self.assertIn(f"has {length - 1} values", errors[0].message)
+        self.assertEqual(short, 3 * 26 + 1)  # refused values took no sequence number
+        results = [e.frame_result for e in events if e.HasField("frame_result")]
+        self.assertEqual(len(results), 3 * 26)
+        learned = [e for e in events if e.HasField("place_learned")]
+        self.assertEqual(len(learned), 3)
+        places = self.client.list_places("descriptors", full=True)
+        self.assertEqual(len(places), 3)
+        self.assertFalse(any(p.thumbnail_jpeg for p in places))  # no image, no thumbnail
 
     def test_health(self):
         self.assertTrue(self.client.health())

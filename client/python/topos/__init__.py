@@ -10,13 +10,19 @@
             if event.HasField("place_recognized"):
                 print(event.place_recognized.place)
     print(client.list_places("lab"))
+    client.set_map_state("lab", "read-only", reason="survey done")
+
+A robot that computes its own descriptors sends them instead of images:
+session.send_descriptor(values, value_mean, value_variance), the values a
+numpy float array in the map's layout; the session tags them with the map's
+descriptor fingerprint, which the server checks.
 
 Built by CMake into build/python (with the generated topos.v1 stubs); use
 Debian's /usr/bin/python3 with PYTHONPATH=build/python. Errors are
 topos.Error (a grpc.RpcError's code and details).
 """
 
-from topos.client import Client, Error
+from topos.client import Client, Error, descriptor_frame, encoded_frame
 from topos.session import Session
 
-__all__ = ["Client", "Error", "Session"]
+__all__ = ["Client", "Error", "Session", "descriptor_frame", "encoded_frame"]

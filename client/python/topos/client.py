@@ -1,11 +1,12 @@
-"""topos.Client: the map API (create, get, list, delete maps; list and get
-places; recognize; health) and the factory of Navigate sessions.
+"""topos.Client: the map API (create, get, list, delete maps; map states;
+list and get places; recognize; health) and the factory of Navigate sessions.
 
 Every call carries a deadline (`timeout` seconds) and the map routing header
 `x-topos-map` a proxy in front of several servers routes on. Thread-safe:
 one channel, gRPC's stubs are thread-safe.
 """
 
+import math
 import os
 import uuid
 
@@ -53,6 +54,60 @@ def encoded_frame(sequence_number, image):
     frame.raw_image.pixel_format = pixel_format
     frame.raw_image.data = image.tobytes()  # C order: rows top to bottom, no padding
     return frame
+
+
+# The largest descriptor value the server accepts (descriptor.proto).
+_MAX_DESCRIPTOR_VALUE = 1e6
+
+
+def descriptor_frame(sequence_number, values, fingerprint, value_mean, value_variance,
+                     has_hue=True):
+    """A topos.v1.Frame carrying a precomputed descriptor: `values` a 1-D
+    sequence of floats (a numpy float array, say) in the map's descriptor
+    layout, tagged with `fingerprint` (the map's descriptor_fingerprint).
+    `value_mean` and `value_variance` are the frame's informativeness
+    statistics (mean and variance of V in [0, 1] over the bubble cells);
+    `has_hue` whether the values carry the hue block. ValueError for values
+    the server would refuse anyway (not 1-D, empty, not finite, outside
+    [0, 1e6]) or statistics outside [0, 1]."""
+    shape = getattr(values, "shape", None)
+    if shape is not None and len(shape) != 1:
+        raise ValueError(f"a descriptor is one row of values, not an array of shape {shape}")
+    values = [float(v) for v in values]
+    if not values:
+        raise ValueError("a descriptor has at least one value")
+    for i, v in enumerate(values):
+        if not (math.isfinite(v) and 0.0 <= v <= _MAX_DESCRIPTOR_VALUE):
+            raise ValueError(f"descriptor value {i} is {v}; values are finite and in [0, 1e6]")
+    for name, v in (("value_mean", value_mean), ("value_variance", value_variance)):
+        if not (math.isfinite(float(v)) and 0.0 <= float(v) <= 1.0):
+            raise ValueError(f"{name} is {v}; it is in [0, 1]")
+    frame = navigate_pb2.Frame(sequence_number=sequence_number)
+    d = frame.precomputed_descriptor
+    d.values.extend(values)
+    d.config_fingerprint = fingerprint
+    d.value_mean = float(value_mean)
+    d.value_variance = float(value_variance)
+    d.has_hue = bool(has_hue)
+    return frame
+
+
+_MAP_STATES = {
+    "active": map_pb2.MAP_STATE_ACTIVE,
+    "moving": map_pb2.MAP_STATE_MOVING,
+    "read-only": map_pb2.MAP_STATE_READ_ONLY,
+    "read_only": map_pb2.MAP_STATE_READ_ONLY,
+}
+
+
+def _map_state(state):
+    if isinstance(state, str):
+        if state.lower() not in _MAP_STATES:
+            raise ValueError(f"unknown map state {state!r} (active, moving or read-only)")
+        return _MAP_STATES[state.lower()]
+    if state not in _MAP_STATES.values():
+        raise ValueError(f"unknown map state {state!r} (a topos.v1.MapState other than UNSPECIFIED)")
+    return state
 
 
 _SERVING = 1  # grpc.health.v1.HealthCheckResponse.ServingStatus.SERVING
@@ -208,6 +263,17 @@ class Client:
         self._call(self._stub.DeleteMap, topos_service_pb2.DeleteMapRequest(name=_map_name(map_id)),
                    map_id)
 
+    def set_map_state(self, map_id, state, reason=""):
+        """Makes the map active, moving or read-only: `state` is "active",
+        "moving", "read-only" or a topos.v1.MapState. While a map is moving
+        or read-only the server refuses every write with FAILED_PRECONDITION
+        naming the map (and `reason`, cleared when it becomes active); a
+        moving map may not be deleted. Needs the admin role. Returns the
+        topos.v1.Map."""
+        request = topos_service_pb2.SetMapStateRequest(name=_map_name(map_id),
+                                                       state=_map_state(state), reason=reason)
+        return self._call(self._stub.SetMapState, request, map_id)
+
     # ---- places ----
     def list_places(self, map_id, full=False):
         view = place_pb2.PLACE_VIEW_FULL if full else place_pb2.PLACE_VIEW_BASIC
@@ -255,3 +321,9 @@ class Client:
         from topos.session import Session
         return Session(self, self._stub, _map_name(map_id), robot_id, resume_token, window,
                        last_decision_id)
+
+    def descriptor_fingerprint(self, map_id):
+        """The fingerprint descriptors sent to the map must carry (the map's
+        descriptor_fingerprint: its illumination method, filter bank and
+        camera geometry)."""
+        return self.get_map(map_id).descriptor_fingerprint

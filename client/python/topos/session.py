@@ -14,8 +14,17 @@ session's decisions (PlaceLearned / PlaceRecognized) above
 `last_decision_id` is the highest decision_id events() yielded, and
 events() never yields a decision_id at or below it twice.
 
-Thread-safety: send() and close() from one thread, events() from any one
-thread (it may be another).
+send_descriptor() sends a descriptor the robot computed itself instead of
+an image (robots on thin radio links): a numpy float array in the map's
+layout, tagged with the map's descriptor fingerprint, which the server
+checks (a frame of another configuration is refused with a FrameError
+naming frame.precomputed_descriptor.config_fingerprint). The session
+fetches the fingerprint once with GetMap; a robot that states the one its
+descriptors were computed for (`fingerprint=`) is told of a mismatch before
+a frame is sent.
+
+Thread-safety: send(), send_descriptor() and close() from one thread,
+events() from any one thread (it may be another).
 """
 
 import collections
@@ -25,7 +34,7 @@ import time
 
 import grpc
 
-from topos.client import Error, encoded_frame
+from topos.client import Error, descriptor_frame, encoded_frame
 from topos.v1 import navigate_pb2
 
 _END = object()
@@ -44,6 +53,9 @@ class Session:
         self._sequence = 0
         self._ended = False
         self._error = None
+        self._client = client
+        self._map_name = map_name
+        self._fingerprint = None  # the map's, fetched by the first send_descriptor()
         self._opened = False
         self._closed = False
         self.resume_token = ""
@@ -124,6 +136,27 @@ class Session:
         """Sends one frame: JPEG/PNG bytes, or a uint8 numpy image (BGR as
         OpenCV has it, or grey). Sequence numbers count from 1 unless given
         (they must grow). Returns the frame's sequence number."""
+        return self._send(encoded_frame(0, image), sequence_number)
+
+    def send_descriptor(self, values, value_mean, value_variance, has_hue=True,
+                        sequence_number=None, fingerprint=None):
+        """Sends one frame as a precomputed descriptor (see
+        topos.descriptor_frame for the arguments; ValueError for values the
+        server would refuse). `fingerprint`: the configuration the robot
+        computed `values` for; FAILED_PRECONDITION, and nothing sent, when it
+        is not the map's. Returns the frame's sequence number."""
+        if self._fingerprint is None:
+            self._fingerprint = self._client.descriptor_fingerprint(self._map_name)
+        if fingerprint is not None and fingerprint != self._fingerprint:
+            raise Error(grpc.StatusCode.FAILED_PRECONDITION,
+                        f"the descriptors were computed for configuration {fingerprint:016x}; "
+                        f"{self._map_name}'s descriptors have {self._fingerprint:016x}")
+        return self._send(descriptor_frame(0, values, self._fingerprint, value_mean,
+                                           value_variance, has_hue), sequence_number)
+
+    def _send(self, frame, sequence_number):
+        # `frame` is made (and its content checked) before a sequence number
+        # is taken: a refused image or descriptor is not a frame of the stream.
         if self._closed:
             raise Error(grpc.StatusCode.FAILED_PRECONDITION, "the session is closed")
         with self._lock:
@@ -135,7 +168,7 @@ class Session:
             self._sequence = sequence_number if sequence_number is not None else self._sequence + 1
             self._unacknowledged.append(self._sequence)
             sequence = self._sequence
-        frame = encoded_frame(sequence, image)
+        frame.sequence_number = sequence
         frame.capture_time.GetCurrentTime()
         self._requests.put(navigate_pb2.NavigateRequest(frame=frame))
         return sequence
