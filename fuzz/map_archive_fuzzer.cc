@@ -3,8 +3,9 @@
 // makes (MapPipelineOf: the stored config and the descriptor fingerprint),
 // then the records imported into a store and the map loaded as the server
 // loads it (MapRuntime::Load: the memory header, place and tree-node
-// records, the place events), and every stored session resumed as
-// RobotSession does (SessionRecord, its detector state, its frame records).
+// records, the place events), its places listed in the full view (their
+// thumbnail records), and every stored session resumed as RobotSession does
+// (SessionRecord, its detector state, its frame records).
 // This is every stored-record decoder of server/map_records.h, fed records
 // nobody wrote.
 //
@@ -42,6 +43,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       topos::server::MapRuntime::Load("fuzz", &store, metrics);
   if (!runtime.ok()) return 0;
   Check((*runtime)->Export().ok());
+  (void)(*runtime)->writer().ListPlaces(0, 1000, topos::v1::PLACE_VIEW_FULL);
 
   for (const topos::v1::MapRecord& record : archive.records()) {
     if (record.kind() != topos::v1::RECORD_KIND_SESSION) continue;
