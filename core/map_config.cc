@@ -1,5 +1,7 @@
 #include "core/map_config.h"
 
+#include <cmath>
+#include <limits>
 #include <string>
 
 #include "absl/strings/str_cat.h"
@@ -160,6 +162,7 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
   if (mem.has_sequence_hops()) m.sequence_hops = mem.sequence_hops();
   if (mem.has_view_column_length()) m.view_column_length = mem.view_column_length();
   if (mem.has_max_column_shift()) m.max_column_shift = mem.max_column_shift();
+  if (mem.has_path_threshold()) m.path_threshold = mem.path_threshold();
   if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
   if (absl::Status s = settings.Validate(); !s.ok()) return Section(s, "map.config");
   return settings;
@@ -180,6 +183,10 @@ absl::StatusOr<PipelineOptions> ResolveStoredMapConfig(const topos::v1::MapConfi
     old.mutable_memory()->set_recognition_rule(topos::v1::RECOGNITION_RULE_TREE_WALK);
     old.mutable_memory()->set_view_column_length(0);
     old.mutable_memory()->set_max_column_shift(0);
+  }
+  // ResolvedConfig leaves the path rule's threshold out when the rule is off.
+  if (!config.memory().has_path_threshold()) {
+    old.mutable_memory()->set_path_threshold(std::numeric_limits<double>::infinity());
   }
   return ResolveMapConfig(old);
 }
@@ -233,6 +240,7 @@ topos::v1::MapConfig ResolvedConfig(const PipelineOptions& settings) {
   mem->set_sequence_hops(m.sequence_hops);
   mem->set_view_column_length(m.view_column_length);
   mem->set_max_column_shift(m.max_column_shift);
+  if (std::isfinite(m.path_threshold)) mem->set_path_threshold(m.path_threshold);
   return config;
 }
 

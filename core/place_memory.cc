@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <utility>
 
@@ -91,6 +92,9 @@ absl::Status PlaceMemoryOptions::Validate() const {
         sequence_margin <= recognition_margin)) {
     return absl::InvalidArgumentError(
         "sequence_margin must be finite, >= 0 and <= recognition_margin");
+  }
+  if (std::isnan(path_threshold) || path_threshold == -std::numeric_limits<double>::infinity()) {
+    return absl::InvalidArgumentError("path_threshold must be finite or +inf (off)");
   }
   if (sequence_hops < 1) {
     return absl::InvalidArgumentError(
@@ -230,6 +234,10 @@ absl::Status PlaceMemory::CheckContext(const ObserveContext& context) const {
     return absl::InvalidArgumentError(absl::StrCat(
         "previous_place_id ", context.previous_place_id, " is not a learned place"));
   }
+  if (context.path_place_id != 0 && place(context.path_place_id) == nullptr) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("path_place_id ", context.path_place_id, " is not a learned place"));
+  }
   return absl::OkStatus();
 }
 
@@ -268,6 +276,14 @@ absl::StatusOr<Decision> PlaceMemory::Observe(const DetectedPlace& place, std::s
                           : LearnQuery(query, robot_id);
   if (recognition.recognized) decision.subplace = recognition.subplace;
   decision.score = recognition.score;
+  if (options_.path_rule()) {
+    if (recognition.recognized) {
+      decision.path_place_id = recognition.place_id;
+    } else if (recognition.best_place_id != 0 &&
+               recognition.best_score > options_.path_threshold) {
+      decision.path_place_id = recognition.best_place_id;
+    }
+  }
   decision.recognition = std::move(recognition);
   Link(context.previous_place_id, decision.place_id, &decision.changed_places);
   return decision;

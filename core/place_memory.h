@@ -31,6 +31,23 @@
 //   3. b is not the previous place itself: the detector has just cut the
 //      stream between the two, so recognising D as that place would merge
 //      two places the detector separated.
+//   The path rule (path_threshold < τ_r; off by default and in maps stored
+//   before it): rule 1 asks only g_b > path_threshold, and rule 2 uses
+//   sequence_margin, when b continues the robot's path: b is one to
+//   sequence_hops links from, and not itself, the place the previous
+//   detected place of the stream most likely was
+//   (ObserveContext::path_place_id: the place it was recognised as, or, if
+//   it was learned, its best place when that scored above path_threshold).
+//   Two consecutive places whose best places are neighbours in the map are
+//   sequence evidence a single place's score does not have: at night or
+//   from the other side of a path every score falls (a night place's g is
+//   mostly ρ, the SVMs rarely vote), the true place's too, but a wrong
+//   place rarely continues the path the previous place's best started.
+//   The first place of such a path is still learned (a duplicate, never a
+//   false merge); the path carries on through the following ones. For
+//   memories beyond exact_walk_max_places the places within sequence_hops
+//   links of path_place_id join the candidate index's candidates, so the
+//   cost per place stays bounded.
 // Why: a false recognition merges two different places of a shared map for
 // good, a missed one only learns a duplicate. The tree walk commits to a
 // branch on the mean of many places, so one wrong turn near the root makes
@@ -42,7 +59,8 @@
 // Topological neighbours: when a place is learned or recognised right after
 // the robot was in place p (ObserveContext), the two places are linked both
 // ways (LearnedPlace::neighbours; persisted). Links never change a score;
-// they only relax the margin of rule 2 along the robot's path.
+// they only relax rule 2's margin (and, with the path rule, rule 1's
+// threshold) along the robot's path.
 //
 // Shift-tolerant ρ: with view_column_length > 0 and max_column_shift > 0 every
 // ρ above (walk, leaf, subplace, merge) is core/shifted_correlation.h's ρ_S,
@@ -92,6 +110,7 @@
 #define TOPOS_CORE_PLACE_MEMORY_H_
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -128,6 +147,10 @@ struct PlaceMemoryOptions {
   // a revisit place may span two learned places, so the next one is two
   // links on, and a missed place adds a link.
   int sequence_hops = 1;
+  // kBestPlace's path rule (header comment): the threshold that replaces τ_r
+  // when the best place continues the robot's path. Finite or +inf; >= τ_r
+  // (the default, +inf) turns the rule off.
+  double path_threshold = std::numeric_limits<double>::infinity();
   // Shift-tolerant ρ (core/shifted_correlation.h): values per column of the
   // place view and the largest shift in columns. 0 / 0 = the thesis's rigid
   // ρ. view_column_length must divide descriptor_length into more than
@@ -154,6 +177,10 @@ struct PlaceMemoryOptions {
 
   // OK, or INVALID_ARGUMENT naming the offending field.
   absl::Status Validate() const;
+  // Whether the path rule can relax anything.
+  bool path_rule() const {
+    return rule == RecognitionRule::kBestPlace && path_threshold < recognition_threshold;
+  }
 };
 
 // A frame of a learned place: (leaf index, frame index inside the place).
@@ -216,6 +243,9 @@ struct Recognition {
   uint64_t best_place_id = 0;
   double best_score = 0.0;
   double runner_up_score = 0.0;
+  // kBestPlace: the best place continued the path (ObserveContext::
+  // path_place_id), so the path rule's threshold and margin applied.
+  bool on_path = false;
   // Top-down chosen nodes with their g (the last one failed τ_r if not
   // recognised). For large memories: the confirmed levels of the winner.
   std::vector<RecognitionStep> path;
@@ -229,6 +259,9 @@ struct ObserveContext {
   // recognised), 0 for none (a new stream, or after a gap). An unknown id is
   // INVALID_ARGUMENT.
   uint64_t previous_place_id = 0;
+  // The path rule: the previous decision's Decision::path_place_id (0 for
+  // none, a new stream, or after a gap). An unknown id is INVALID_ARGUMENT.
+  uint64_t path_place_id = 0;
 };
 
 enum class DecisionKind { kLearned, kRecognized };
@@ -239,6 +272,11 @@ struct Decision {
   int subplace = -1;  // recognised: s*; learned: 0
   double score = 0.0;
   Recognition recognition;
+  // For the next ObserveContext::path_place_id, with the path rule on
+  // (0 otherwise, and from Learn and Merge): the place recognised, or, when
+  // the place was learned, its best place if that scored above
+  // path_threshold; 0 when neither.
+  uint64_t path_place_id = 0;
   // Records to persist: these places' and nodes' PlaceRecord()/NodeRecord()
   // changed (nodes: SLINK entry or model).
   std::vector<uint64_t> changed_places;
@@ -325,6 +363,8 @@ class PlaceMemory {
   void Link(uint64_t a, uint64_t b, std::vector<uint64_t>* changed);
   // Whether place `to` is at most `hops` links from place `from` (ids).
   bool WithinLinks(uint64_t from, uint64_t to, int hops) const;
+  // The leaves of the places one to `hops` links from place `from` (an id).
+  std::vector<int> LeavesWithinLinks(uint64_t from, int hops) const;
   // ρ of a query subplace with a node mean whose standardised form is z
   // (core/shifted_correlation.h's ρ_S when the options ask for shifts).
   double ViewCorrelation(const Query& query, int query_subplace, std::span<const float> mean,

@@ -17,6 +17,14 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
     std::iota(candidates.begin(), candidates.end(), 0);
   } else {
     candidates = CandidateLeaves(query);
+    // The path rule's places join the candidates (a bounded few).
+    if (options_.path_rule() && context.path_place_id != 0) {
+      for (int leaf : LeavesWithinLinks(context.path_place_id, options_.sequence_hops)) {
+        if (std::find(candidates.begin(), candidates.end(), leaf) == candidates.end()) {
+          candidates.push_back(leaf);
+        }
+      }
+    }
   }
   // Rule 3: the place the stream just left is not a candidate.
   const int previous_leaf =
@@ -49,8 +57,17 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
                                          options_.sequence_hops)) {
     margin = options_.sequence_margin;
   }
+  // The path rule: b continues the path the previous place's best started.
+  double threshold = options_.recognition_threshold;
+  const uint64_t path = options_.path_rule() ? context.path_place_id : 0;
+  if (path != 0 && path != places_[best].id &&
+      WithinLinks(path, places_[best].id, options_.sequence_hops)) {
+    out.on_path = true;
+    threshold = options_.path_threshold;
+    margin = options_.sequence_margin;
+  }
   // Rule 1 and rule 2.
-  if (!(best_score > options_.recognition_threshold) || best_score - runner_up < margin) {
+  if (!(best_score > threshold) || best_score - runner_up < margin) {
     return out;
   }
   FinishAtLeaf(query, best, &out);
@@ -73,6 +90,25 @@ bool PlaceMemory::WithinLinks(uint64_t from, uint64_t to, int hops) const {
     frontier = std::move(next);
   }
   return false;
+}
+
+std::vector<int> PlaceMemory::LeavesWithinLinks(uint64_t from, int hops) const {
+  std::vector<uint64_t> frontier = {from};
+  std::vector<uint64_t> seen = {from};
+  std::vector<int> leaves;
+  for (int h = 0; h < hops && !frontier.empty(); ++h) {
+    std::vector<uint64_t> next;
+    for (uint64_t id : frontier) {
+      for (uint64_t n : places_[id - 1].neighbours) {
+        if (std::find(seen.begin(), seen.end(), n) != seen.end()) continue;
+        seen.push_back(n);
+        next.push_back(n);
+        leaves.push_back(places_[n - 1].leaf);
+      }
+    }
+    frontier = std::move(next);
+  }
+  return leaves;
 }
 
 void PlaceMemory::Link(uint64_t a, uint64_t b, std::vector<uint64_t>* changed) {

@@ -73,6 +73,8 @@ void OptionsToProto(const PlaceMemoryOptions& o, topos::v1::PlaceMemoryOptionsSt
   out->set_view_column_length(o.view_column_length);
   out->set_max_column_shift(o.max_column_shift);
   out->set_sequence_hops(o.sequence_hops);
+  // Absent = off (+inf), so memories without the rule keep their bytes.
+  if (std::isfinite(o.path_threshold)) out->set_path_threshold(o.path_threshold);
 }
 
 PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in) {
@@ -99,6 +101,7 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
   o.view_column_length = to_int(in.view_column_length());
   o.max_column_shift = to_int(in.max_column_shift());
   o.sequence_hops = in.sequence_hops() == 0 ? 1 : to_int(in.sequence_hops());
+  if (in.has_path_threshold()) o.path_threshold = in.path_threshold();
   return o;
 }
 

@@ -129,6 +129,8 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(
   ObserveContext context;
   const uint64_t previous = session.record.previous_place_id();
   if (previous <= static_cast<uint64_t>(memory_->size())) context.previous_place_id = previous;
+  const uint64_t path = session.record.path_place_id();
+  if (path <= static_cast<uint64_t>(memory_->size())) context.path_place_id = path;
   TOPOS_ASSIGN_OR_RETURN(Decision decision, memory_->Observe(place, robot_id, context));
   metrics_->ObserveStage(Stage::kMemory, stopwatch.seconds());
 
@@ -148,6 +150,7 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(
     topos::v1::SessionRecord record = session.record;
     record.set_previous_place_id(decision.place_id);
     record.set_last_decision_id(next_event_id_);
+    record.set_path_place_id(decision.path_place_id);
     batch.writes.push_back(records::PutSession(record));
     batch.writes.push_back(records::PutEvent(next_event_id_, committed.event));
     if (learned && thumbnail != nullptr) {

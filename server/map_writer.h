@@ -76,11 +76,13 @@ class MapWriter {
                                                          ServerMetrics* metrics);
 
   // Recognise-or-learn `place` for `robot_id` in the context of the
-  // session's previous place (SessionRecord.previous_place_id), then commit
+  // session's previous place and path (SessionRecord.previous_place_id,
+  // path_place_id), then commit
   // the records the decision changed (Decision::changed_places /
   // changed_nodes, and the memory header only when a place was learned),
   // `session` (the robot's session state after the frame that closed the
-  // place, with previous_place_id set to the decided place) and the event in
+  // place, with previous_place_id and path_place_id set from the decision)
+  // and the event in
   // one synced batch, with `new_frames` added to the map's frame count. On a
   // write error the memory is rebuilt from the store and the error
   // returned: UNAVAILABLE / RESOURCE_EXHAUSTED / DATA_LOSS. `thumbnail`

@@ -238,6 +238,7 @@ absl::Status RobotSession::CommitPlace(const DetectedPlace& place,
   if (!place.frame_ids.empty()) thumbnails_.DropThrough(place.frame_ids.back());
   record_.set_previous_place_id(committed.decision.place_id);  // as stored with the decision
   record_.set_last_decision_id(committed.event.decision_id());
+  record_.set_path_place_id(committed.decision.path_place_id);
   frames_.Commit();
   unsaved_frames_ = 0;
   unsaved_refusals_ = 0;

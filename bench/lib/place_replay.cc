@@ -153,6 +153,7 @@ absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& 
       TOPOS_ASSIGN_OR_RETURN(Decision d, memory.Observe(place, names[t], context));
       out.decision_seconds.push_back(SecondsSince(start));
       context.previous_place_id = d.place_id;
+      context.path_place_id = d.path_place_id;
       record.recognized = d.kind == DecisionKind::kRecognized;
       record.place_id = d.place_id;
       record.score = d.score;

@@ -3,6 +3,8 @@
 // exactly what a map uses.
 #include "core/map_config.h"
 
+#include <cmath>
+
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -103,6 +105,33 @@ TEST(MapConfigTest, StoredConfigWithoutTheRulesKeepsCoherencyAndTheTreeWalk) {
   EXPECT_EQ(again->memory.rule, RecognitionRule::kBestPlace);
   EXPECT_EQ(again->memory.recognition_margin, 0.125);
   EXPECT_EQ(again->memory.view_column_length, 108);
+}
+
+// The path rule's threshold is stored only when the rule is on; a stored
+// config without it (made before it existed, or with the rule off) is off,
+// whatever the map default.
+TEST(MapConfigTest, StoredConfigWithoutThePathThresholdHasThePathRuleOff) {
+  topos::v1::MapConfig config;
+  config.mutable_memory()->set_recognition_rule(topos::v1::RECOGNITION_RULE_BEST_PLACE);
+  config.mutable_memory()->set_recognition_threshold(0.95);
+  absl::StatusOr<PipelineOptions> stored = ResolveStoredMapConfig(config);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_FALSE(stored->memory.path_rule());
+  EXPECT_FALSE(ResolvedConfig(*stored).memory().has_path_threshold());
+
+  config.mutable_memory()->set_path_threshold(0.75);
+  stored = ResolveStoredMapConfig(config);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_EQ(stored->memory.path_threshold, 0.75);
+  EXPECT_TRUE(stored->memory.path_rule());
+  const topos::v1::MapConfig resolved = ResolvedConfig(*stored);
+  ASSERT_TRUE(resolved.memory().has_path_threshold());
+  EXPECT_EQ(resolved.memory().path_threshold(), 0.75);
+
+  config.mutable_memory()->set_path_threshold(std::nan(""));
+  absl::StatusOr<PipelineOptions> bad = ResolveMapConfig(config);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("path_threshold"), std::string_view::npos);
 }
 
 TEST(MapConfigTest, UnknownRuleOrSegmentationNamesTheField) {
