@@ -163,6 +163,7 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
   if (mem.has_view_column_length()) m.view_column_length = mem.view_column_length();
   if (mem.has_max_column_shift()) m.max_column_shift = mem.max_column_shift();
   if (mem.has_path_threshold()) m.path_threshold = mem.path_threshold();
+  if (mem.has_path_length()) m.path_length = mem.path_length();
   if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
   if (absl::Status s = settings.Validate(); !s.ok()) return Section(s, "map.config");
   return settings;
@@ -240,7 +241,10 @@ topos::v1::MapConfig ResolvedConfig(const PipelineOptions& settings) {
   mem->set_sequence_hops(m.sequence_hops);
   mem->set_view_column_length(m.view_column_length);
   mem->set_max_column_shift(m.max_column_shift);
-  if (std::isfinite(m.path_threshold)) mem->set_path_threshold(m.path_threshold);
+  if (std::isfinite(m.path_threshold)) {
+    mem->set_path_threshold(m.path_threshold);
+    mem->set_path_length(m.path_length);
+  }
   return config;
 }
 

@@ -96,6 +96,9 @@ absl::Status PlaceMemoryOptions::Validate() const {
   if (std::isnan(path_threshold) || path_threshold == -std::numeric_limits<double>::infinity()) {
     return absl::InvalidArgumentError("path_threshold must be finite or +inf (off)");
   }
+  if (path_length < 1) {
+    return absl::InvalidArgumentError(absl::StrCat("path_length must be >= 1, got ", path_length));
+  }
   if (sequence_hops < 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("sequence_hops must be >= 1, got ", sequence_hops));
@@ -276,12 +279,15 @@ absl::StatusOr<Decision> PlaceMemory::Observe(const DetectedPlace& place, std::s
                           : LearnQuery(query, robot_id);
   if (recognition.recognized) decision.subplace = recognition.subplace;
   decision.score = recognition.score;
-  if (options_.path_rule()) {
-    if (recognition.recognized) {
-      decision.path_place_id = recognition.place_id;
-    } else if (recognition.best_place_id != 0 &&
-               recognition.best_score > options_.path_threshold) {
-      decision.path_place_id = recognition.best_place_id;
+  if (options_.path_rule() &&
+      (recognition.recognized ||
+       (recognition.best_place_id != 0 && recognition.best_score > options_.path_threshold))) {
+    decision.path_place_id =
+        recognition.recognized ? recognition.place_id : recognition.best_place_id;
+    decision.path_from_id = recognition.on_path ? context.path_place_id : 0;
+    decision.path_length = recognition.on_path ? std::max(context.path_length, 1) + 1 : 1;
+    if (recognition.recognized && !recognition.path_relaxed) {
+      decision.path_length = std::max(decision.path_length, options_.path_length);
     }
   }
   decision.recognition = std::move(recognition);

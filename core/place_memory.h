@@ -33,11 +33,14 @@
 //      two places the detector separated.
 //   The path rule (path_threshold < τ_r; off by default and in maps stored
 //   before it): rule 1 asks only g_b > path_threshold, and rule 2 uses
-//   sequence_margin, when b continues the robot's path: b is one to
-//   sequence_hops links from, and not itself, the place the previous
-//   detected place of the stream most likely was
-//   (ObserveContext::path_place_id: the place it was recognised as, or, if
-//   it was learned, its best place when that scored above path_threshold).
+//   sequence_margin, when b continues a path of path_length places: b is
+//   one to sequence_hops links from the place the previous detected place
+//   of the stream most likely was (ObserveContext::path_place_id: the place
+//   it was recognised as, or, if it was learned, its best place when that
+//   scored above path_threshold), neither that place itself nor the one
+//   the path came from before it (no step back), and the path so far holds
+//   at least path_length such places (ObserveContext::path_length; a place
+//   recognised above τ_r counts as a path of path_length).
 //   Two consecutive places whose best places are neighbours in the map are
 //   sequence evidence a single place's score does not have: at night or
 //   from the other side of a path every score falls (a night place's g is
@@ -151,6 +154,8 @@ struct PlaceMemoryOptions {
   // when the best place continues the robot's path. Finite or +inf; >= τ_r
   // (the default, +inf) turns the rule off.
   double path_threshold = std::numeric_limits<double>::infinity();
+  // How many consecutive earlier places the path must hold (>= 1).
+  int path_length = 1;
   // Shift-tolerant ρ (core/shifted_correlation.h): values per column of the
   // place view and the largest shift in columns. 0 / 0 = the thesis's rigid
   // ρ. view_column_length must divide descriptor_length into more than
@@ -243,9 +248,11 @@ struct Recognition {
   uint64_t best_place_id = 0;
   double best_score = 0.0;
   double runner_up_score = 0.0;
-  // kBestPlace: the best place continued the path (ObserveContext::
-  // path_place_id), so the path rule's threshold and margin applied.
+  // kBestPlace with the path rule: the best place is a step along the path
+  // of ObserveContext (a neighbour of path_place_id, no step back), and
+  // whether that path was long enough for the relaxed threshold and margin.
   bool on_path = false;
+  bool path_relaxed = false;
   // Top-down chosen nodes with their g (the last one failed τ_r if not
   // recognised). For large memories: the confirmed levels of the winner.
   std::vector<RecognitionStep> path;
@@ -262,6 +269,10 @@ struct ObserveContext {
   // The path rule: the previous decision's Decision::path_place_id (0 for
   // none, a new stream, or after a gap). An unknown id is INVALID_ARGUMENT.
   uint64_t path_place_id = 0;
+  // The rest of the previous decision's path (Decision::path_from_id and
+  // path_length); ignored without path_place_id.
+  uint64_t path_from_id = 0;
+  int path_length = 0;
 };
 
 enum class DecisionKind { kLearned, kRecognized };
@@ -275,8 +286,12 @@ struct Decision {
   // For the next ObserveContext::path_place_id, with the path rule on
   // (0 otherwise, and from Learn and Merge): the place recognised, or, when
   // the place was learned, its best place if that scored above
-  // path_threshold; 0 when neither.
+  // path_threshold; 0 when neither. path_from_id: the path place before it
+  // (0 if this place starts the path); path_length: the places on the path
+  // up to this one.
   uint64_t path_place_id = 0;
+  uint64_t path_from_id = 0;
+  int path_length = 0;
   // Records to persist: these places' and nodes' PlaceRecord()/NodeRecord()
   // changed (nodes: SLINK entry or model).
   std::vector<uint64_t> changed_places;

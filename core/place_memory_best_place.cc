@@ -60,11 +60,16 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
   // The path rule: b continues the path the previous place's best started.
   double threshold = options_.recognition_threshold;
   const uint64_t path = options_.path_rule() ? context.path_place_id : 0;
-  if (path != 0 && path != places_[best].id &&
-      WithinLinks(path, places_[best].id, options_.sequence_hops)) {
+  const uint64_t b = places_[best].id;
+  if (path != 0 && b != path && b != context.path_from_id &&
+      WithinLinks(path, b, options_.sequence_hops)) {
     out.on_path = true;
-    threshold = options_.path_threshold;
-    margin = options_.sequence_margin;
+    // A path place alone is a path of one.
+    if (std::max(context.path_length, 1) >= options_.path_length) {
+      out.path_relaxed = true;
+      threshold = options_.path_threshold;
+      margin = options_.sequence_margin;
+    }
   }
   // Rule 1 and rule 2.
   if (!(best_score > threshold) || best_score - runner_up < margin) {

@@ -75,6 +75,7 @@ void OptionsToProto(const PlaceMemoryOptions& o, topos::v1::PlaceMemoryOptionsSt
   out->set_sequence_hops(o.sequence_hops);
   // Absent = off (+inf), so memories without the rule keep their bytes.
   if (std::isfinite(o.path_threshold)) out->set_path_threshold(o.path_threshold);
+  if (o.path_length != 1) out->set_path_length(o.path_length);
 }
 
 PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in) {
@@ -102,6 +103,7 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
   o.max_column_shift = to_int(in.max_column_shift());
   o.sequence_hops = in.sequence_hops() == 0 ? 1 : to_int(in.sequence_hops());
   if (in.has_path_threshold()) o.path_threshold = in.path_threshold();
+  o.path_length = in.path_length() == 0 ? 1 : to_int(in.path_length());
   return o;
 }
 

@@ -130,7 +130,13 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(
   const uint64_t previous = session.record.previous_place_id();
   if (previous <= static_cast<uint64_t>(memory_->size())) context.previous_place_id = previous;
   const uint64_t path = session.record.path_place_id();
-  if (path <= static_cast<uint64_t>(memory_->size())) context.path_place_id = path;
+  const uint64_t path_from = session.record.path_from_id();
+  if (path <= static_cast<uint64_t>(memory_->size()) &&
+      path_from <= static_cast<uint64_t>(memory_->size())) {
+    context.path_place_id = path;
+    context.path_from_id = path_from;
+    context.path_length = session.record.path_length();
+  }
   TOPOS_ASSIGN_OR_RETURN(Decision decision, memory_->Observe(place, robot_id, context));
   metrics_->ObserveStage(Stage::kMemory, stopwatch.seconds());
 
@@ -151,6 +157,8 @@ absl::StatusOr<CommittedDecision> MapWriter::ObserveAndCommit(
     record.set_previous_place_id(decision.place_id);
     record.set_last_decision_id(next_event_id_);
     record.set_path_place_id(decision.path_place_id);
+    record.set_path_from_id(decision.path_from_id);
+    record.set_path_length(decision.path_length);
     batch.writes.push_back(records::PutSession(record));
     batch.writes.push_back(records::PutEvent(next_event_id_, committed.event));
     if (learned && thumbnail != nullptr) {

@@ -239,6 +239,8 @@ absl::Status RobotSession::CommitPlace(const DetectedPlace& place,
   record_.set_previous_place_id(committed.decision.place_id);  // as stored with the decision
   record_.set_last_decision_id(committed.event.decision_id());
   record_.set_path_place_id(committed.decision.path_place_id);
+  record_.set_path_from_id(committed.decision.path_from_id);
+  record_.set_path_length(committed.decision.path_length);
   frames_.Commit();
   unsaved_frames_ = 0;
   unsaved_refusals_ = 0;

@@ -154,6 +154,8 @@ absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& 
       out.decision_seconds.push_back(SecondsSince(start));
       context.previous_place_id = d.place_id;
       context.path_place_id = d.path_place_id;
+      context.path_from_id = d.path_from_id;
+      context.path_length = d.path_length;
       record.recognized = d.kind == DecisionKind::kRecognized;
       record.place_id = d.place_id;
       record.score = d.score;

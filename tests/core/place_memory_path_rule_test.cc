@@ -114,7 +114,45 @@ TEST(PathRuleTest, ANeighbourOfThePreviousBestIsRecognisedAbovePathThreshold) {
   EXPECT_EQ(d->place_id, 3u);
   EXPECT_TRUE(d->recognition.on_path);
   EXPECT_EQ(d->path_place_id, 3u);  // the path goes on from B
+  EXPECT_EQ(d->path_from_id, 1u);
+  EXPECT_EQ(d->path_length, 2);
   EXPECT_EQ(m.place(3)->frame_count(), 6);
+}
+
+TEST(PathRuleTest, NoStepBack) {
+  // The path came to P from B: B again is a step back, not along the path.
+  PlaceMemory m = ThreePlaces(PathOptions());
+  absl::StatusOr<Decision> d = m.Observe(Place(NearB(), 400), "s",
+                                         {.path_place_id = 1, .path_from_id = 3, .path_length = 2});
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kLearned);
+  EXPECT_FALSE(d->recognition.on_path);
+  EXPECT_EQ(d->path_length, 1);  // B starts a new path
+  EXPECT_EQ(d->path_from_id, 0u);
+}
+
+TEST(PathRuleTest, PathLengthCountsThePlacesBefore) {
+  PlaceMemoryOptions o = PathOptions();
+  o.path_length = 2;
+  // P alone is a path of one: not enough, but the step is counted.
+  PlaceMemory m = ThreePlaces(o);
+  absl::StatusOr<Decision> d =
+      m.Observe(Place(NearB(), 400), "s", {.path_place_id = 1, .path_length = 1});
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kLearned);
+  EXPECT_TRUE(d->recognition.on_path);
+  EXPECT_FALSE(d->recognition.path_relaxed);
+  EXPECT_EQ(d->path_place_id, 3u);
+  EXPECT_EQ(d->path_from_id, 1u);
+  EXPECT_EQ(d->path_length, 2);
+  // A path of two (A, then P) is.
+  PlaceMemory n = ThreePlaces(o);
+  d = n.Observe(Place(NearB(), 400), "s",
+                {.path_place_id = 1, .path_from_id = 2, .path_length = 2});
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kRecognized);
+  EXPECT_TRUE(d->recognition.path_relaxed);
+  EXPECT_EQ(d->path_length, 3);
 }
 
 TEST(PathRuleTest, AJumpNeedsTauR) {
@@ -127,6 +165,7 @@ TEST(PathRuleTest, AJumpNeedsTauR) {
   // Learned, but its best place scored above path_threshold: the next place
   // may continue from B.
   EXPECT_EQ(d->path_place_id, 3u);
+  EXPECT_EQ(d->path_length, 1);
   // Without any path, the same.
   PlaceMemory n = ThreePlaces(PathOptions());
   d = n.Observe(Place(NearB(), 400), "s");
@@ -226,6 +265,8 @@ TEST(PathRuleTest, ThresholdMustBeANumberOrPlusInfinity) {
   EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
   o.path_threshold = std::numeric_limits<double>::infinity();
   EXPECT_TRUE(o.Validate().ok());
+  o.path_length = 0;
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST(PathRuleStateTest, TheThresholdIsStoredOnlyWhenSet) {
@@ -235,6 +276,8 @@ TEST(PathRuleStateTest, TheThresholdIsStoredOnlyWhenSet) {
   absl::StatusOr<PlaceMemory> back = PlaceMemory::FromProto(state);
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_DOUBLE_EQ(back->options().path_threshold, 0.5);
+  EXPECT_EQ(back->options().path_length, 1);
+  EXPECT_EQ(state.options().path_length(), 0u);  // the default is not written
 
   // Off: absent, as in memories saved before the rule, which read back off.
   PlaceMemory off = ThreePlaces(Options());
