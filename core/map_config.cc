@@ -164,6 +164,7 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
   if (mem.has_max_column_shift()) m.max_column_shift = mem.max_column_shift();
   if (mem.has_path_threshold()) m.path_threshold = mem.path_threshold();
   if (mem.has_path_length()) m.path_length = mem.path_length();
+  if (mem.has_path_vote_fraction()) m.path_vote_fraction = mem.path_vote_fraction();
   if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
   if (absl::Status s = settings.Validate(); !s.ok()) return Section(s, "map.config");
   return settings;
@@ -244,6 +245,7 @@ topos::v1::MapConfig ResolvedConfig(const PipelineOptions& settings) {
   if (std::isfinite(m.path_threshold)) {
     mem->set_path_threshold(m.path_threshold);
     mem->set_path_length(m.path_length);
+    mem->set_path_vote_fraction(m.path_vote_fraction);
   }
   return config;
 }

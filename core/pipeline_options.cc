@@ -135,6 +135,19 @@ PipelineOptions DefaultPipelineOptions() {
   // changes); 0.95 made no false recognition on any validation pair; 1.0
   // halved the recognitions again (GardensPoint shifted day: 0 of 20).
   o.memory.recognition_threshold = 0.95;
+  // The path rule (core/place_memory.h): at night and from the side every
+  // score falls below τ_r, the true place's too (GardensPoint shifted night:
+  // 0 of 15 places), but consecutive places whose best places follow the
+  // map's links are evidence one place is not. τ_path 0.7 once three places
+  // have followed the path, and two thirds of the place's frames matching
+  // the next place rather than its neighbours: shifted night 5 of 15, by day
+  // 17 of 20 (12), no false merge added across light. Without the frame
+  // vote the place next to the right one was taken (0.5-0.7 m aside: 5
+  // false of 36); with a path of 1 or 2, wrong paths across light (2-17
+  // false). 0.6-0.7 gave the same decisions.
+  o.memory.path_threshold = 0.7;
+  o.memory.path_length = 3;
+  o.memory.path_vote_fraction = 0.67;
   o.DeriveLengths();
   return o;
 }

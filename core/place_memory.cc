@@ -96,6 +96,9 @@ absl::Status PlaceMemoryOptions::Validate() const {
   if (std::isnan(path_threshold) || path_threshold == -std::numeric_limits<double>::infinity()) {
     return absl::InvalidArgumentError("path_threshold must be finite or +inf (off)");
   }
+  if (!(path_vote_fraction >= 0.0 && path_vote_fraction <= 1.0)) {
+    return absl::InvalidArgumentError("path_vote_fraction must be in [0, 1]");
+  }
   if (path_length < 1) {
     return absl::InvalidArgumentError(absl::StrCat("path_length must be >= 1, got ", path_length));
   }

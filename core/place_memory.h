@@ -40,7 +40,13 @@
 //   scored above path_threshold), neither that place itself nor the one
 //   the path came from before it (no step back), and the path so far holds
 //   at least path_length such places (ObserveContext::path_length; a place
-//   recognised above τ_r counts as a path of path_length).
+//   recognised above τ_r counts as a path of path_length). With
+//   path_vote_fraction > 0 the relaxed threshold also needs that fraction
+//   of D's frames to match best (ρ per frame) a frame of b rather than of
+//   b's neighbours: a path says the robot is near b, the frames say it is
+//   at b and not one place on (the false recognitions along a path are the
+//   place next to the right one). Frames compared: the leaves' bottom-K
+//   training samples, so the cost is bounded.
 //   Two consecutive places whose best places are neighbours in the map are
 //   sequence evidence a single place's score does not have: at night or
 //   from the other side of a path every score falls (a night place's g is
@@ -156,6 +162,8 @@ struct PlaceMemoryOptions {
   double path_threshold = std::numeric_limits<double>::infinity();
   // How many consecutive earlier places the path must hold (>= 1).
   int path_length = 1;
+  // In [0, 1]; 0: no frame vote.
+  double path_vote_fraction = 0.0;
   // Shift-tolerant ρ (core/shifted_correlation.h): values per column of the
   // place view and the largest shift in columns. 0 / 0 = the thesis's rigid
   // ρ. view_column_length must divide descriptor_length into more than
@@ -378,6 +386,9 @@ class PlaceMemory {
   void Link(uint64_t a, uint64_t b, std::vector<uint64_t>* changed);
   // Whether place `to` is at most `hops` links from place `from` (ids).
   bool WithinLinks(uint64_t from, uint64_t to, int hops) const;
+  // The fraction of the query's frames whose best-matching frame among the
+  // training samples of `leaf` and its neighbours is one of `leaf`'s.
+  double FrameVoteFraction(const Query& query, int leaf) const;
   // The leaves of the places one to `hops` links from place `from` (an id).
   std::vector<int> LeavesWithinLinks(uint64_t from, int hops) const;
   // ρ of a query subplace with a node mean whose standardised form is z

@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "core/place_memory.h"
+#include "core/place_memory_query.h"
+#include "core/shifted_correlation.h"
 
 namespace topos {
 
@@ -65,7 +67,9 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
       WithinLinks(path, b, options_.sequence_hops)) {
     out.on_path = true;
     // A path place alone is a path of one.
-    if (std::max(context.path_length, 1) >= options_.path_length) {
+    if (std::max(context.path_length, 1) >= options_.path_length &&
+        (options_.path_vote_fraction <= 0.0 || best_score > options_.recognition_threshold ||
+         FrameVoteFraction(query, best) >= options_.path_vote_fraction)) {
       out.path_relaxed = true;
       threshold = options_.path_threshold;
       margin = options_.sequence_margin;
@@ -95,6 +99,30 @@ bool PlaceMemory::WithinLinks(uint64_t from, uint64_t to, int hops) const {
     frontier = std::move(next);
   }
   return false;
+}
+
+double PlaceMemory::FrameVoteFraction(const Query& query, int leaf) const {
+  std::vector<int> leaves = {leaf};
+  for (uint64_t n : places_[leaf].neighbours) leaves.push_back(places_[n - 1].leaf);
+  const int column_length =
+      options_.max_column_shift > 0 ? options_.view_column_length : options_.descriptor_length;
+  const std::vector<std::vector<float>>& frames = query.place->descriptors;
+  int votes = 0;
+  for (const std::vector<float>& x : frames) {
+    double best = -std::numeric_limits<double>::infinity();
+    int best_leaf = -1;
+    for (int l : leaves) {
+      for (FrameRef ref : leaf_samples_[l]) {
+        const double r = ShiftedCorrelation(x, Frame(ref), column_length, options_.max_column_shift);
+        if (r > best) {
+          best = r;
+          best_leaf = l;
+        }
+      }
+    }
+    if (best_leaf == leaf) ++votes;
+  }
+  return frames.empty() ? 0.0 : static_cast<double>(votes) / static_cast<double>(frames.size());
 }
 
 std::vector<int> PlaceMemory::LeavesWithinLinks(uint64_t from, int hops) const {

@@ -76,6 +76,7 @@ void OptionsToProto(const PlaceMemoryOptions& o, topos::v1::PlaceMemoryOptionsSt
   // Absent = off (+inf), so memories without the rule keep their bytes.
   if (std::isfinite(o.path_threshold)) out->set_path_threshold(o.path_threshold);
   if (o.path_length != 1) out->set_path_length(o.path_length);
+  out->set_path_vote_fraction(o.path_vote_fraction);
 }
 
 PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in) {
@@ -104,6 +105,7 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
   o.sequence_hops = in.sequence_hops() == 0 ? 1 : to_int(in.sequence_hops());
   if (in.has_path_threshold()) o.path_threshold = in.path_threshold();
   o.path_length = in.path_length() == 0 ? 1 : to_int(in.path_length());
+  o.path_vote_fraction = in.path_vote_fraction();
   return o;
 }
 
