@@ -135,19 +135,13 @@ PipelineOptions DefaultPipelineOptions() {
   // changes); 0.95 made no false recognition on any validation pair; 1.0
   // halved the recognitions again (GardensPoint shifted day: 0 of 20).
   o.memory.recognition_threshold = 0.95;
-  // The path rule (core/place_memory.h): at night and from the side every
-  // score falls below τ_r, the true place's too (GardensPoint shifted night:
-  // 0 of 15 places), but consecutive places whose best places follow the
-  // map's links are evidence one place is not. τ_path 0.7 once three places
-  // have followed the path, and two thirds of the place's frames matching
-  // the next place rather than its neighbours: shifted night 5 of 15, by day
-  // 17 of 20 (12), no false merge added across light. Without the frame
-  // vote the place next to the right one was taken (0.5-0.7 m aside: 5
-  // false of 36); with a path of 1 or 2, wrong paths across light (2-17
-  // false). 0.6-0.7 gave the same decisions.
-  o.memory.path_threshold = 0.7;
-  o.memory.path_length = 3;
-  o.memory.path_vote_fraction = 0.67;
+  // The path rule (core/place_memory.h, MapConfig memory.path_threshold)
+  // stays off: on the validation pairs τ_path 0.7 with a path of 3 places
+  // and a two-thirds frame vote recognised more by night and by day at
+  // precision >= 0.95 in every group, but on the report pairs it added
+  // three false merges 0.5-0.7 m to the side (precision 0.96 -> 0.88;
+  // EVALUATION.md, "The path rule"). A map that wants the night recall can
+  // set it.
   o.DeriveLengths();
   return o;
 }

@@ -47,10 +47,8 @@ TEST(PipelineDefaultsTest, MapDefaultsAreTheDocumentedValues) {
   EXPECT_EQ(o.memory.view_column_length, 108);
   EXPECT_EQ(o.memory.max_column_shift, 1);
   EXPECT_DOUBLE_EQ(o.memory.recognition_threshold, 0.95);
-  EXPECT_DOUBLE_EQ(o.memory.path_threshold, 0.7);
-  EXPECT_EQ(o.memory.path_length, 3);
-  EXPECT_DOUBLE_EQ(o.memory.path_vote_fraction, 0.67);
-  EXPECT_TRUE(o.memory.path_rule());
+  // The path rule: off (EVALUATION.md, "The path rule").
+  EXPECT_FALSE(o.memory.path_rule());
 }
 
 TEST(PipelineDefaultsTest, ThesisPresetIsTheFreiburgAdaptiveGammaLaunch) {
