@@ -165,6 +165,9 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
   if (mem.has_path_threshold()) m.path_threshold = mem.path_threshold();
   if (mem.has_path_length()) m.path_length = mem.path_length();
   if (mem.has_path_vote_fraction()) m.path_vote_fraction = mem.path_vote_fraction();
+  if (mem.has_band_threshold()) m.band_threshold = mem.band_threshold();
+  if (mem.has_band_margin()) m.band_margin = mem.band_margin();
+  if (mem.has_band_fraction()) m.band_fraction = mem.band_fraction();
   if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
   if (absl::Status s = settings.Validate(); !s.ok()) return Section(s, "map.config");
   return settings;
@@ -189,6 +192,9 @@ absl::StatusOr<PipelineOptions> ResolveStoredMapConfig(const topos::v1::MapConfi
   // ResolvedConfig leaves the path rule's threshold out when the rule is off.
   if (!config.memory().has_path_threshold()) {
     old.mutable_memory()->set_path_threshold(std::numeric_limits<double>::infinity());
+  }
+  if (!config.memory().has_band_threshold()) {
+    old.mutable_memory()->set_band_threshold(std::numeric_limits<double>::infinity());
   }
   return ResolveMapConfig(old);
 }
@@ -246,6 +252,12 @@ topos::v1::MapConfig ResolvedConfig(const PipelineOptions& settings) {
     mem->set_path_threshold(m.path_threshold);
     mem->set_path_length(m.path_length);
     mem->set_path_vote_fraction(m.path_vote_fraction);
+  }
+  // Like the path rule's, the band rule's fields are stored only when on.
+  if (std::isfinite(m.band_threshold)) {
+    mem->set_band_threshold(m.band_threshold);
+    mem->set_band_margin(m.band_margin);
+    mem->set_band_fraction(m.band_fraction);
   }
   return config;
 }

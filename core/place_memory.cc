@@ -99,6 +99,15 @@ absl::Status PlaceMemoryOptions::Validate() const {
   if (!(path_vote_fraction >= 0.0 && path_vote_fraction <= 1.0)) {
     return absl::InvalidArgumentError("path_vote_fraction must be in [0, 1]");
   }
+  if (std::isnan(band_threshold) || band_threshold == -std::numeric_limits<double>::infinity()) {
+    return absl::InvalidArgumentError("band_threshold must be finite or +inf (off)");
+  }
+  if (!(std::isfinite(band_margin) && band_margin >= 0.0)) {
+    return absl::InvalidArgumentError("band_margin must be finite and >= 0");
+  }
+  if (!(band_fraction > 0.0 && band_fraction <= 1.0)) {
+    return absl::InvalidArgumentError("band_fraction must be in (0, 1]");
+  }
   if (path_length < 1) {
     return absl::InvalidArgumentError(absl::StrCat("path_length must be >= 1, got ", path_length));
   }

@@ -57,6 +57,29 @@
 //   memories beyond exact_walk_max_places the places within sequence_hops
 //   links of path_place_id join the candidate index's candidates, so the
 //   cost per place stays bounded.
+//   The band rule (band_threshold finite; off by default and in maps stored
+//   before it): when rules 1-2 declined, the frames decide. D's frames, in
+//   stream order, are aligned SeqSLAM-style (core/sequence_band.h: the
+//   mean ρ per frame along a diagonal band of slope 0.8, 1 or 1.25) with
+//   the stored frames, in stored order, of the 3 best places by g, of their
+//   neighbours and of the place the robot just left (at most 8 places). Each
+//   place gets its best band; D is recognised as the place w of the highest
+//   band when
+//     a. the band holds at least band_fraction of D's frames inside w (a
+//        majority: the revisit is at w, not one place on, where the
+//        false recognitions along a route are);
+//     b. its score > band_threshold;
+//     c. it beats every other compared place's best band by band_margin
+//        (a place shorter than the majority competes with all its
+//        frames; the place the robot just left competes but never wins,
+//        rule 3).
+//   w need not be g's best place: at night the true place is often second
+//   by g, its neighbour first. Why: a single frame's best match across
+//   light or a lateral shift is right for about half of the frames, the
+//   best match along a band of 10-20 frames for 94-99.5 % (EVALUATION.md,
+//   "Sequence context"); a place mean hides that order. Cost per declined
+//   place: at most 32 query frames (a longer place is strided) x 64 stored
+//   frames per place x 8 places ρ_S evaluations, typically ~15 x 15 x 6.
 // Why: a false recognition merges two different places of a shared map for
 // good, a missed one only learns a duplicate. The tree walk commits to a
 // branch on the mean of many places, so one wrong turn near the root makes
@@ -69,7 +92,8 @@
 // the robot was in place p (ObserveContext), the two places are linked both
 // ways (LearnedPlace::neighbours; persisted). Links never change a score;
 // they only relax rule 2's margin (and, with the path rule, rule 1's
-// threshold) along the robot's path.
+// threshold) along the robot's path, and, with the band rule, choose the
+// places whose frames are compared.
 //
 // Shift-tolerant ρ: with view_column_length > 0 and max_column_shift > 0 every
 // ρ above (walk, leaf, subplace, merge) is core/shifted_correlation.h's ρ_S,
@@ -118,11 +142,13 @@
 #ifndef TOPOS_CORE_PLACE_MEMORY_H_
 #define TOPOS_CORE_PLACE_MEMORY_H_
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -164,6 +190,13 @@ struct PlaceMemoryOptions {
   int path_length = 1;
   // In [0, 1]; 0: no frame vote.
   double path_vote_fraction = 0.0;
+  // kBestPlace's band rule (header comment): the band score a sequence-
+  // verified place must exceed (finite, or +inf: off, the default), the
+  // margin over every other compared place (finite, >= 0) and the fraction
+  // of the place's frames the band must hold inside it (in (0, 1]).
+  double band_threshold = std::numeric_limits<double>::infinity();
+  double band_margin = 0.0;
+  double band_fraction = 0.5;
   // Shift-tolerant ρ (core/shifted_correlation.h): values per column of the
   // place view and the largest shift in columns. 0 / 0 = the thesis's rigid
   // ρ. view_column_length must divide descriptor_length into more than
@@ -193,6 +226,10 @@ struct PlaceMemoryOptions {
   // Whether the path rule can relax anything.
   bool path_rule() const {
     return rule == RecognitionRule::kBestPlace && path_threshold < recognition_threshold;
+  }
+  // Whether the band rule can recognise anything.
+  bool band_rule() const {
+    return rule == RecognitionRule::kBestPlace && std::isfinite(band_threshold);
   }
 };
 
@@ -261,6 +298,13 @@ struct Recognition {
   // whether that path was long enough for the relaxed threshold and margin.
   bool on_path = false;
   bool path_relaxed = false;
+  // kBestPlace with the band rule, when rules 1-2 declined: the place of
+  // the best band (0 if no place could hold the majority), its score and
+  // the best other band's (-inf for none); by_band: recognised by it.
+  uint64_t band_place_id = 0;
+  double band_score = 0.0;
+  double band_runner_up_score = 0.0;
+  bool by_band = false;
   // Top-down chosen nodes with their g (the last one failed τ_r if not
   // recognised). For large memories: the confirmed levels of the winner.
   std::vector<RecognitionStep> path;
@@ -381,6 +425,11 @@ class PlaceMemory {
   std::vector<int> CandidateLeaves(const Query& query) const;
   // kBestPlace (place_memory_best_place.cc).
   Recognition BestPlace(const Query& query, const ObserveContext& context) const;
+  // The band rule (place_memory_band.cc): `scored` holds (g, leaf) of every
+  // candidate of rules 1-2 (the previous place left out); recognises into
+  // `out` or leaves it as it is, with the band's diagnostics.
+  void BandRule(const Query& query, std::vector<std::pair<double, int>> scored, int previous_leaf,
+                Recognition* out) const;
   // Links places a and b (ids; no-op when equal, 0 or already linked);
   // appends the ids whose records changed to `changed`.
   void Link(uint64_t a, uint64_t b, std::vector<uint64_t>* changed);

@@ -35,9 +35,11 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
   int best = -1;
   double best_score = kNone;
   double runner_up = kNone;
+  std::vector<std::pair<double, int>> scored;  // (g, leaf), for the band rule
   for (int leaf : candidates) {
     if (leaf == previous_leaf) continue;
     const double g = NodeScore(query, TreeNode::Leaf(leaf));
+    scored.emplace_back(g, leaf);
     if (g > best_score || (g == best_score && leaf < best)) {
       runner_up = best_score;
       best_score = g;
@@ -75,8 +77,9 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
       margin = options_.sequence_margin;
     }
   }
-  // Rule 1 and rule 2.
+  // Rule 1 and rule 2; the band rule when they decline.
   if (!(best_score > threshold) || best_score - runner_up < margin) {
+    if (options_.band_rule()) BandRule(query, std::move(scored), previous_leaf, &out);
     return out;
   }
   FinishAtLeaf(query, best, &out);

@@ -77,6 +77,12 @@ void OptionsToProto(const PlaceMemoryOptions& o, topos::v1::PlaceMemoryOptionsSt
   if (std::isfinite(o.path_threshold)) out->set_path_threshold(o.path_threshold);
   if (o.path_length != 1) out->set_path_length(o.path_length);
   out->set_path_vote_fraction(o.path_vote_fraction);
+  // Absent = off, as for the path rule.
+  if (std::isfinite(o.band_threshold)) {
+    out->set_band_threshold(o.band_threshold);
+    out->set_band_margin(o.band_margin);
+    out->set_band_fraction(o.band_fraction);
+  }
 }
 
 PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in) {
@@ -106,6 +112,11 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
   if (in.has_path_threshold()) o.path_threshold = in.path_threshold();
   o.path_length = in.path_length() == 0 ? 1 : to_int(in.path_length());
   o.path_vote_fraction = in.path_vote_fraction();
+  if (in.has_band_threshold()) {
+    o.band_threshold = in.band_threshold();
+    o.band_margin = in.band_margin();
+    o.band_fraction = in.band_fraction();
+  }
   return o;
 }
 

@@ -386,6 +386,12 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
     c->memory.path_threshold = value;
   } else if (name == "path_vote") {
     c->memory.path_vote_fraction = value;
+  } else if (name == "band_threshold") {
+    c->memory.band_threshold = value;
+  } else if (name == "band_margin") {
+    c->memory.band_margin = value;
+  } else if (name == "band_fraction") {
+    c->memory.band_fraction = value;
   } else if (name == "path_length") {
     TOPOS_RETURN_IF_ERROR(need_int());
     c->memory.path_length = as_int;
@@ -399,7 +405,8 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
         "unknown sweep parameter '", name,
         "' (tau_kappa, tau_kappa_hue, tau_mu, tau_sigma, tau_w, tau_n, tau_p, gamma, nu, tau_r, "
         "segmentation, change_window, change_threshold, stream_mean_prior, rule, margin, "
-        "sequence_margin, sequence_hops, path_threshold, path_length, path_vote, column_shift)"));
+        "sequence_margin, sequence_hops, path_threshold, path_length, path_vote, band_threshold, "
+        "band_margin, band_fraction, column_shift)"));
   }
   TOPOS_RETURN_IF_ERROR(c->detector.Validate());
   return c->memory.Validate();

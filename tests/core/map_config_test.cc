@@ -134,6 +134,55 @@ TEST(MapConfigTest, StoredConfigWithoutThePathThresholdHasThePathRuleOff) {
   EXPECT_NE(bad.status().message().find("path_threshold"), std::string_view::npos);
 }
 
+// The band rule, like the path rule: stored only when on; a stored config
+// without its threshold is off, whatever the map default; bad values name
+// the field.
+TEST(MapConfigTest, BandRuleIsStoredWhenOnAndBadValuesNameTheField) {
+  topos::v1::MapConfig config;
+  config.mutable_memory()->set_recognition_rule(topos::v1::RECOGNITION_RULE_BEST_PLACE);
+  config.mutable_memory()->set_recognition_threshold(0.95);
+  absl::StatusOr<PipelineOptions> stored = ResolveStoredMapConfig(config);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_FALSE(stored->memory.band_rule());
+  EXPECT_FALSE(ResolvedConfig(*stored).memory().has_band_threshold());
+
+  config.mutable_memory()->set_band_threshold(0.5);
+  config.mutable_memory()->set_band_margin(0.04);
+  config.mutable_memory()->set_band_fraction(0.6);
+  stored = ResolveStoredMapConfig(config);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_TRUE(stored->memory.band_rule());
+  EXPECT_EQ(stored->memory.band_threshold, 0.5);
+  EXPECT_EQ(stored->memory.band_margin, 0.04);
+  EXPECT_EQ(stored->memory.band_fraction, 0.6);
+  const topos::v1::MapConfig resolved = ResolvedConfig(*stored);
+  EXPECT_EQ(resolved.memory().band_threshold(), 0.5);
+  EXPECT_EQ(resolved.memory().band_margin(), 0.04);
+  EXPECT_EQ(resolved.memory().band_fraction(), 0.6);
+  absl::StatusOr<PipelineOptions> again = ResolveStoredMapConfig(resolved);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->memory.band_threshold, 0.5);
+
+  struct Bad {
+    const char* field;
+    void (*set)(topos::v1::MemoryConfig*);
+  };
+  const Bad bad[] = {
+      {"band_threshold", [](topos::v1::MemoryConfig* m) { m->set_band_threshold(std::nan("")); }},
+      {"band_margin", [](topos::v1::MemoryConfig* m) { m->set_band_margin(-0.1); }},
+      {"band_fraction", [](topos::v1::MemoryConfig* m) { m->set_band_fraction(0.0); }},
+      {"band_fraction", [](topos::v1::MemoryConfig* m) { m->set_band_fraction(1.2); }},
+  };
+  for (const Bad& b : bad) {
+    topos::v1::MapConfig c = config;
+    b.set(c.mutable_memory());
+    absl::StatusOr<PipelineOptions> r = ResolveMapConfig(c);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << b.field;
+    EXPECT_NE(r.status().message().find(b.field), std::string_view::npos) << r.status();
+    EXPECT_NE(r.status().message().find("map.config.memory"), std::string_view::npos) << r.status();
+  }
+}
+
 TEST(MapConfigTest, UnknownRuleOrSegmentationNamesTheField) {
   topos::v1::MapConfig config;
   config.mutable_memory()->set_recognition_rule(static_cast<topos::v1::RecognitionRule>(7));
