@@ -142,6 +142,14 @@ PipelineOptions DefaultPipelineOptions() {
   // three false merges 0.5-0.7 m to the side (precision 0.96 -> 0.88;
   // EVALUATION.md, "The path rule"). A map that wants the night recall can
   // set it.
+  // The band rule (MapConfig memory.band_threshold: sequence-verified
+  // recognition) stays off too: the validation pairs chose τ_band 0.5, a
+  // margin of 0.25 and half the frames (smaller margins merged wrong places
+  // on the synthetic sunny pairs: 14 false of 22 at 0.1), and on the report
+  // pairs, old and fresh (sim seeds 21-28), it added 12 true recognitions
+  // and no false merge, but two report groups stay below precision 0.95
+  // through rules 1-2's own false merges across light (EVALUATION.md, "The
+  // band rule"), the bar set for a new default.
   o.DeriveLengths();
   return o;
 }
