@@ -73,13 +73,13 @@
 //        (a place shorter than the majority competes with all its
 //        frames; the place the robot just left competes but never wins,
 //        rule 3).
-//   w need not be g's best place: at night the true place is often second
-//   by g, its neighbour first. Why: a single frame's best match across
+//   w need not be g's best place: a place mean can favour a neighbour whose
+//   frames do not line up. Why: a single frame's best match across
 //   light or a lateral shift is right for about half of the frames, the
 //   best match along a band of 10-20 frames for 94-99.5 % (EVALUATION.md,
 //   "Sequence context"); a place mean hides that order. Cost per declined
-//   place: at most 32 query frames (a longer place is strided) x 64 stored
-//   frames per place x 8 places ρ_S evaluations, typically ~15 x 15 x 6.
+//   place: at most 32 query frames (a longer place is strided) x the first
+//   64 stored frames x 8 places ρ_S evaluations, typically ~15 x 15 x 6.
 // Why: a false recognition merges two different places of a shared map for
 // good, a missed one only learns a duplicate. The tree walk commits to a
 // branch on the mean of many places, so one wrong turn near the root makes
