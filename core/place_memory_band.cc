@@ -69,21 +69,18 @@ void PlaceMemory::BandRule(const Query& query, std::vector<std::pair<double, int
   int winner = -1;
   double winner_score = kNone;
   std::vector<double> scores(leaves.size(), kNone);
-  std::vector<double> similarity;
+  std::vector<std::span<const float>> query_views;
+  for (int i : rows) query_views.emplace_back(frames[i]);
   for (size_t c = 0; c < leaves.size(); ++c) {
     const LearnedPlace& p = places_[leaves[c]];
     const int m = std::min(p.frame_count(), kBandMaxReferenceFrames);
     if (m == 0) continue;
-    similarity.assign(static_cast<size_t>(n) * m, 0.0);
-    for (int i = 0; i < n; ++i) {
-      const std::span<const float> x = frames[rows[i]];
-      for (int j = 0; j < m; ++j) {
-        const std::span<const float> y(p.descriptors.data() + static_cast<size_t>(j) * dimension,
-                                       dimension);
-        similarity[static_cast<size_t>(i) * m + j] =
-            ShiftedCorrelation(x, y, column_length, options_.max_column_shift);
-      }
+    std::vector<std::span<const float>> stored;
+    for (int j = 0; j < m; ++j) {
+      stored.emplace_back(p.descriptors.data() + static_cast<size_t>(j) * dimension, dimension);
     }
+    const std::vector<double> similarity =
+        ShiftedCorrelationMatrix(query_views, stored, column_length, options_.max_column_shift);
     // A competitor shorter than the majority competes with all its frames;
     // the winner must hold the majority.
     const BandAlignment held = BestBand(similarity, n, m, slopes, min_inside);

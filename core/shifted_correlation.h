@@ -28,6 +28,7 @@
 #define TOPOS_CORE_SHIFTED_CORRELATION_H_
 
 #include <span>
+#include <vector>
 
 namespace topos {
 
@@ -36,6 +37,16 @@ namespace topos {
 // are CHECK-ed (programming errors: callers validate their options).
 double ShiftedCorrelation(std::span<const float> a, std::span<const float> b, int column_length,
                           int max_shift);
+
+// ρ_S of every view of `a` with every view of `b`, row-major |a| x |b|:
+// out[i * |b| + j] equals ShiftedCorrelation(a[i], b[j], ...) up to
+// rounding. Each view's overlaps are standardised once, so a pair costs
+// 2 max_shift + 1 dot products (matrix products) instead of as many
+// two-pass correlations: for the band rule's ~15 x 100 pairs per place.
+// Same requirements (CHECK-ed) on every view.
+std::vector<double> ShiftedCorrelationMatrix(const std::vector<std::span<const float>>& a,
+                                             const std::vector<std::span<const float>>& b,
+                                             int column_length, int max_shift);
 
 }  // namespace topos
 
