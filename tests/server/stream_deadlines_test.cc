@@ -16,6 +16,7 @@
 #include "gtest/gtest.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
+#include "tests/support/loopback_server.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -62,25 +63,21 @@ class SilentStream {
   grpc::Status status_;
 };
 
-class StreamDeadlinesTest : public ::testing::Test {
+// Each test starts its server with the limits it is about.
+class StreamDeadlinesTest : public LoopbackServerTest {
  protected:
-  void StartServer(const server::ServiceLimits& limits_in) {
-    server::ServerOptions options = LoopbackOptions((dir_.path() / "db").string());
+  void SetUp() override {}
+  void StartWithLimits(const server::ServiceLimits& limits_in) {
+    server::ServerOptions options = LoopbackOptions(data_dir());
     const int max_message_bytes = options.limits.max_message_bytes;
     options.limits = limits_in;
     options.limits.max_message_bytes = max_message_bytes;
     options.limits.session.checkpoint_interval = 4;
     options.limits.max_image_pixels = 4 << 20;
-    auto server = server::ToposServer::Start(options);
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = *std::move(server);
-    stub_ = Connect(server_->port());
+    ASSERT_NO_FATAL_FAILURE(StartServer(options));
     map_ = CreateTestMap(stub_.get(), "deadlines");
   }
 
-  ScratchDir dir_;
-  std::unique_ptr<server::ToposServer> server_;
-  std::unique_ptr<topos::v1::Topos::Stub> stub_;
   topos::v1::Map map_;
 };
 
@@ -89,7 +86,7 @@ TEST_F(StreamDeadlinesTest, HeaderlessStreamsDoNotLockOutARobot) {
   limits.max_streams = 12;
   limits.max_unopened_streams = 4;
   limits.open_session_timeout = absl::Minutes(5);  // held for the whole test
-  StartServer(limits);
+  ASSERT_NO_FATAL_FAILURE(StartWithLimits(limits));
 
   // An attacker's connection opens 12 streams and sends nothing on any.
   grpc::ChannelArguments own_connection;
@@ -146,7 +143,7 @@ TEST_F(StreamDeadlinesTest, AStreamWithoutOpenEndsAtTheOpenDeadline) {
   server::ServiceLimits limits;
   limits.max_unopened_streams = 1;
   limits.open_session_timeout = absl::Milliseconds(300);
-  StartServer(limits);
+  ASSERT_NO_FATAL_FAILURE(StartWithLimits(limits));
 
   std::mutex mu;
   std::condition_variable ended;
@@ -170,7 +167,7 @@ TEST_F(StreamDeadlinesTest, AStreamWithoutOpenEndsAtTheOpenDeadline) {
 TEST_F(StreamDeadlinesTest, AnIdleSessionEndsStoredAndResumes) {
   server::ServiceLimits limits;
   limits.idle_session_timeout = absl::Seconds(2);
-  StartServer(limits);
+  ASSERT_NO_FATAL_FAILURE(StartWithLimits(limits));
 
   // Place 0, a transition, then half of place 1: the robot stops mid-place.
   const auto all = SyntheticRun({0, 1}, 20, 6, map_.descriptor_fingerprint());
