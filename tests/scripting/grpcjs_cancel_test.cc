@@ -4,7 +4,6 @@
 // Before the half-close probe (server/navigate_reactor.h) 9 of 17 such
 // cancels closed and learned the place. Skips visibly when node or
 // tests/scripting/node_modules is missing.
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -13,6 +12,7 @@
 
 #include "gtest/gtest.h"
 #include "tests/scripting/server_process.h"
+#include "tests/support/shell_command.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -20,20 +20,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int RunCommand(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) output->append(buffer, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 TEST(GrpcJsCancelTest, ACancelledStreamKeepsTheOpenPlaceForTheResume) {
   const fs::path scripts = fs::path(TOPOS_SOURCE_DIR) / "tests" / "scripting";
   std::string ignored;
-  if (RunCommand("node --version", &ignored) != 0) GTEST_SKIP() << "node is not installed";
+  if (RunShellCommand("node --version", &ignored) != 0) GTEST_SKIP() << "node is not installed";
   if (!fs::exists(scripts / "node_modules" / "@grpc" / "proto-loader")) {
     GTEST_SKIP() << (scripts / "node_modules").string()
                  << " is missing; run scripts/install_node_deps.sh";
@@ -43,10 +33,10 @@ TEST(GrpcJsCancelTest, ACancelledStreamKeepsTheOpenPlaceForTheResume) {
                                      {"--worker-threads", "2"});
   ASSERT_TRUE(server.ok()) << server.status();
   std::string output;
-  const int exit_code =
-      RunCommand("node " + (scripts / "grpcjs_cancel.mjs").string() + " " + (*server)->target() +
-                     " " + (fs::path(TOPOS_SOURCE_DIR) / "proto").string() + " 12",
-                 &output);
+  const int exit_code = RunShellCommand("node " + (scripts / "grpcjs_cancel.mjs").string() + " " +
+                                            (*server)->target() + " " +
+                                            (fs::path(TOPOS_SOURCE_DIR) / "proto").string() + " 12",
+                                        &output);
   EXPECT_EQ(exit_code, 0) << output;
   EXPECT_NE(output.find("cut 0 of 12"), std::string::npos) << output;
   std::printf("%s", output.c_str());

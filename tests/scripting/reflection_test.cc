@@ -3,7 +3,6 @@
 // reflection) against a real topos-server process. Skips visibly when node
 // or tests/scripting/node_modules (scripts/install_node_deps.sh) is missing.
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -15,6 +14,7 @@
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "tests/scripting/server_process.h"
+#include "tests/support/shell_command.h"
 #include "tests/support/test_data.h"
 
 namespace topos::testing {
@@ -23,17 +23,6 @@ namespace {
 namespace fs = std::filesystem;
 
 const fs::path kScriptDir = fs::path(TOPOS_SOURCE_DIR) / "tests" / "scripting";
-
-// Runs a shell command, returning its exit code and stdout (stderr joins it).
-int RunCommand(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) output->append(buffer, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 // Small, well-lit, textured JPEGs (two slightly different scenes), so the
 // frames are informative and go through decode, descriptor and detection.
@@ -56,7 +45,7 @@ void WriteFrames(const fs::path& dir) {
 
 TEST(ReflectionScriptTest, NodeClientUsesTheServerByReflectionAlone) {
   std::string ignored;
-  if (RunCommand("node --version", &ignored) != 0) GTEST_SKIP() << "node is not installed";
+  if (RunShellCommand("node --version", &ignored) != 0) GTEST_SKIP() << "node is not installed";
   if (!fs::exists(kScriptDir / "node_modules" / "grpc-js-reflection-client")) {
     GTEST_SKIP() << (kScriptDir / "node_modules").string()
                  << " is missing; run scripts/install_node_deps.sh";
@@ -71,9 +60,10 @@ TEST(ReflectionScriptTest, NodeClientUsesTheServerByReflectionAlone) {
   ASSERT_TRUE(server.ok()) << server.status();
 
   std::string output;
-  const int exit_code = RunCommand("node " + (kScriptDir / "reflection_client.mjs").string() + " " +
-                                       (*server)->target() + " " + (dir.path() / "frames").string(),
-                                   &output);
+  const int exit_code =
+      RunShellCommand("node " + (kScriptDir / "reflection_client.mjs").string() + " " +
+                          (*server)->target() + " " + (dir.path() / "frames").string(),
+                      &output);
   EXPECT_EQ(exit_code, 0) << output;
   for (const std::string line :
        {"ok reflection lists topos.v1.Topos, reflection and health", "ok described topos.v1.Topos",
@@ -89,9 +79,9 @@ TEST(ReflectionScriptTest, NodeClientUsesTheServerByReflectionAlone) {
   // and exit code 1, not a hang or a crash.
   (*server)->KillAndWait(SIGKILL);
   std::string refused;
-  EXPECT_EQ(RunCommand("node " + (kScriptDir / "reflection_client.mjs").string() + " " +
-                           (*server)->target() + " " + (dir.path() / "frames").string(),
-                       &refused),
+  EXPECT_EQ(RunShellCommand("node " + (kScriptDir / "reflection_client.mjs").string() + " " +
+                                (*server)->target() + " " + (dir.path() / "frames").string(),
+                            &refused),
             1)
       << refused;
   EXPECT_NE(refused.find("FAIL"), std::string::npos) << refused;
