@@ -60,12 +60,6 @@ struct CommittedDecision {
   topos::v1::NavigateEvent event;
 };
 
-// A place of ListPlaces with its id.
-struct ListedPlace {
-  uint64_t id = 0;
-  topos::v1::Place place;
-};
-
 class MapWriter {
  public:
   // Loads the memory of map `map_id` from `store`. DATA_LOSS for corrupt or

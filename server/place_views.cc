@@ -8,6 +8,17 @@
 
 namespace topos::server {
 
+bool TrimToPageBytes(std::vector<ListedPlace>* places, size_t max_bytes) {
+  size_t bytes = 0, kept = 0;
+  for (; kept < places->size(); ++kept) {
+    bytes += (*places)[kept].place.ByteSizeLong();
+    if (kept > 0 && bytes > max_bytes) break;
+  }
+  if (kept == places->size()) return false;
+  places->resize(kept);
+  return true;
+}
+
 topos::v1::Place PlaceResource(const std::string& map_id, const LearnedPlace& place,
                                const PlaceStats& stats, topos::v1::PlaceView view) {
   const bool full = view == topos::v1::PLACE_VIEW_FULL;

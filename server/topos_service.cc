@@ -13,6 +13,7 @@
 #include "server/describe_frame.h"
 #include "server/map_stream_reactors.h"
 #include "server/navigate_reactor.h"
+#include "server/place_views.h"
 #include "server/resource_names.h"
 #include "server/routing_header.h"
 
@@ -21,7 +22,7 @@ namespace {
 
 constexpr int kDefaultPageSize = 50;
 constexpr int kMaxPageSize = 1000;
-constexpr size_t kMaxPlacePageBytes = 3 << 20;
+constexpr size_t kMaxPlacePageBytes = 3 << 20;  // ListPlaces (TrimToPageBytes)
 
 // Page tokens are opaque to clients; inside they are "m:" + last map id or
 // "p:" + last place id, so a token of one list is refused by the other.
@@ -244,18 +245,10 @@ grpc::ServerUnaryReactor* ToposService::ListPlaces(grpc::CallbackServerContext* 
                            runtime->writer().ListPlaces(after, page_size + 1, view));
     bool more = static_cast<int>(places.size()) > page_size;
     if (more) places.resize(page_size);
-    // A page ends before kMaxPlacePageBytes (full-view places carry means
-    // and a thumbnail of up to 8 KiB), so a client with gRPC's default 4 MiB
-    // receive limit reads every page; at least one place per page.
-    size_t bytes = 0, kept = 0;
-    for (; kept < places.size(); ++kept) {
-      bytes += places[kept].place.ByteSizeLong();
-      if (kept > 0 && bytes > kMaxPlacePageBytes) break;
-    }
-    if (kept < places.size()) {
-      places.resize(kept);
-      more = true;
-    }
+    // Full-view places carry means and a thumbnail of up to 8 KiB: a page
+    // ends near kMaxPlacePageBytes, so a client with gRPC's default 4 MiB
+    // receive limit reads every page.
+    if (TrimToPageBytes(&places, kMaxPlacePageBytes)) more = true;
     for (ListedPlace& listed : places) *response->add_places() = std::move(listed.place);
     if (more) response->set_next_page_token(absl::StrCat(kPlaceTokenPrefix, places.back().id));
     return absl::OkStatus();
