@@ -73,6 +73,12 @@ class CaptureSource final : public FrameSource {
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<FrameSource>> OpenImageFolder(const std::string& dir) {
+  absl::StatusOr<std::vector<std::filesystem::path>> files = ListImageFolder(dir);
+  if (!files.ok()) return files.status();
+  return std::make_unique<ImageFolderSource>(*std::move(files));
+}
+
+absl::StatusOr<std::vector<std::filesystem::path>> ListImageFolder(const std::string& dir) {
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) {
     return absl::NotFoundError(absl::StrCat("image folder not found: ", dir));
@@ -84,7 +90,7 @@ absl::StatusOr<std::unique_ptr<FrameSource>> OpenImageFolder(const std::string& 
   if (ec) return absl::NotFoundError(absl::StrCat("cannot list ", dir, ": ", ec.message()));
   if (files.empty()) return absl::NotFoundError(absl::StrCat("no JPEG/PNG files in ", dir));
   std::sort(files.begin(), files.end());
-  return std::make_unique<ImageFolderSource>(std::move(files));
+  return files;
 }
 
 absl::StatusOr<std::unique_ptr<FrameSource>> OpenVideo(const std::string& path_or_url) {

@@ -11,8 +11,10 @@
 #define TOPOS_CLIENT_FRAME_SOURCE_H_
 
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "opencv2/core.hpp"
@@ -40,6 +42,8 @@ class FrameSource {
 // The JPEG/PNG files of `dir` in name order. NOT_FOUND if `dir` is not a
 // folder or has no such file.
 absl::StatusOr<std::unique_ptr<FrameSource>> OpenImageFolder(const std::string& dir);
+// The files OpenImageFolder streams, in its order (frame i is element i - 1).
+absl::StatusOr<std::vector<std::filesystem::path>> ListImageFolder(const std::string& dir);
 
 // A video file or network stream (a path or URL cv::VideoCapture opens).
 // NOT_FOUND when it cannot be opened.

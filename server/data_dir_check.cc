@@ -9,7 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/map_runtime.h"
 #include "server/metrics.h"
-#include "server/place_thumbnail.h"
+#include "core/place_thumbnail.h"
 #include "storage/map_store.h"
 #include "topos/v1/detector_state.pb.h"
 #include "topos/v1/map_archive.pb.h"

@@ -13,7 +13,7 @@
 #include "google/protobuf/util/time_util.h"
 #include "server/describe_frame.h"
 #include "server/navigate_events.h"
-#include "server/place_thumbnail.h"
+#include "core/place_thumbnail.h"
 #include "server/resource_names.h"
 #include "topos/v1/detector_state.pb.h"
 

@@ -4,7 +4,7 @@
 // Frames go through DescribeFrame (decode -> descriptor) -> detector; a
 // place the detector closes goes to MapWriter::ObserveAndCommit with this
 // session's state and the place's thumbnail (made from one of its encoded
-// frames, server/place_thumbnail.h), so a learned place, its thumbnail and
+// frames, core/place_thumbnail.h), so a learned place, its thumbnail and
 // the detector state that produced it are stored in one batch. A new session is stored (synced)
 // before its SessionOpened event exists, so a client never holds a resume token the server could
 // forget. Between places the session state is checkpointed every `checkpoint_interval` frames and

@@ -1,5 +1,5 @@
 // ThumbnailCandidates: the frames of a robot's open place that its
-// thumbnail (server/place_thumbnail.h) may be made from, kept as the robot
+// thumbnail (core/place_thumbnail.h) may be made from, kept as the robot
 // sent them so a place costs one decode + resize + encode, not one per frame.
 //
 // The detector only says which frames a place has once it closes, so the

@@ -15,7 +15,7 @@
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "server/image_decoder.h"
-#include "server/place_thumbnail.h"
+#include "core/place_thumbnail.h"
 #include "server/topos_server.h"
 #include "storage/map_store.h"
 #include "topos/v1/topos_service.grpc.pb.h"
@@ -60,7 +60,7 @@ void BM_DecodeJpeg(benchmark::State& state) {
 }
 BENCHMARK(BM_DecodeJpeg)->Name("BM_DecodeJpeg/960x540")->Unit(benchmark::kMillisecond);
 
-// What a closed place costs for its thumbnail (server/place_thumbnail.h):
+// What a closed place costs for its thumbnail (core/place_thumbnail.h):
 // one DCT-reduced decode, resize and encode of the chosen frame, against
 // the full decode every frame pays (BM_DecodeJpeg). Arg 2: 0 = noise (the
 // worst case for both), 1 = a GardensPoint day_right frame resized to the
@@ -81,7 +81,7 @@ void BM_PlaceThumbnail(benchmark::State& state) {
   }
   size_t bytes = 0;
   for (auto _ : state) {
-    absl::StatusOr<std::string> thumbnail = server::MakeThumbnailJpeg(jpeg);
+    absl::StatusOr<std::string> thumbnail = MakeThumbnailJpeg(jpeg);
     if (!thumbnail.ok()) {
       state.SkipWithError(std::string(thumbnail.status().message()).c_str());
       return;

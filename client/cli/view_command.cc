@@ -10,8 +10,13 @@
 // `--events FILE` takes the decisions from a `stream --events-out` file
 // instead (one session's timeline). Each card shows the thumbnail the
 // server keeps of the place (Place.thumbnail_jpeg, full view): one of its
-// frames, at most 96 px; "no thumbnail" for places learned from
-// descriptors or raw pixels, or stored before thumbnails existed.
+// frames, at most 96 px. Places the server has none for (learned from
+// descriptors or raw pixels, or stored before thumbnails existed) get one
+// made here, the same way (core/place_thumbnail.h), when `--frames
+// ROBOT=FOLDER` names the folder the learning robot streamed (`stream
+// --images FOLDER`: its frame i is the folder's i-th image); otherwise the
+// card says "no thumbnail".
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -19,12 +24,15 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "client/cli/commands.h"
 #include "client/cli/map_page.h"
+#include "client/frame_source.h"
+#include "core/place_thumbnail.h"
 #include "google/protobuf/util/json_util.h"
 #include "google/protobuf/util/time_util.h"
 #include "topos/v1/map_archive.pb.h"
@@ -120,8 +128,44 @@ absl::Status DecisionsFromFile(const std::string& path, std::vector<PageDecision
   return absl::OkStatus();
 }
 
+// A thumbnail of `place` from the frames its learning robot streamed
+// (`folders`: robot -> the folder's images in stream order): the middle of
+// the members' first run of rising sequence numbers (the frames it was
+// learned from; later members are recognitions). Empty when there is none.
+std::string ThumbnailFromFrames(
+    const v1::Place& place, const std::string& learned_by,
+    const std::map<std::string, std::vector<std::filesystem::path>>& folders) {
+  auto folder = folders.find(learned_by);
+  if (folder == folders.end() || place.members().empty()) return "";
+  int run = 1;
+  while (run < place.members_size() &&
+         place.members(run).sequence_number() > place.members(run - 1).sequence_number()) {
+    ++run;
+  }
+  const uint64_t sequence = place.members(run / 2).sequence_number();
+  if (sequence < 1 || sequence > folder->second.size()) return "";
+  std::ifstream file(folder->second[sequence - 1], std::ios::binary);
+  std::stringstream bytes;
+  bytes << file.rdbuf();
+  absl::StatusOr<std::string> jpeg = MakeThumbnailJpeg(bytes.str());
+  return jpeg.ok() ? *std::move(jpeg) : "";
+}
+
 int RunView(const GlobalOptions& global, const std::string& map_arg, const std::string& out,
-            const std::string& events) {
+            const std::string& events, const std::vector<std::string>& frames) {
+  std::map<std::string, std::vector<std::filesystem::path>> folders;
+  for (const std::string& f : frames) {
+    const size_t eq = f.find('=');
+    if (eq == 0 || eq == std::string::npos || eq + 1 == f.size()) {
+      return UsageError(absl::StrCat("--frames ", f, ": expected ROBOT=FOLDER"));
+    }
+    absl::StatusOr<std::vector<std::filesystem::path>> images = ListImageFolder(f.substr(eq + 1));
+    if (!images.ok()) {
+      std::cerr << "topos-client: --frames: " << images.status().message() << std::endl;
+      return kExitSourceUnreadable;
+    }
+    folders[f.substr(0, eq)] = *std::move(images);
+  }
   const std::string map_id = MapIdArg(map_arg);
   absl::StatusOr<std::unique_ptr<NavigationClient>> client = MakeClient(global);
   if (!client.ok()) return UsageError(std::string(client.status().message()));
@@ -165,6 +209,8 @@ int RunView(const GlobalOptions& global, const std::string& map_arg, const std::
     p.recognitions = place.recognition_count();
     p.learned_at = Time(place.create_time());
     p.thumbnail_jpeg = place.thumbnail_jpeg();
+    if (p.thumbnail_jpeg.empty())
+      p.thumbnail_jpeg = ThumbnailFromFrames(place, p.learned_by, folders);
     if (auto merge = exported->merges.find(p.id); merge != exported->merges.end()) {
       p.merges_into = merge->second.first;
       p.height = merge->second.second;
@@ -188,7 +234,8 @@ int RunView(const GlobalOptions& global, const std::string& map_arg, const std::
 }  // namespace
 
 void AddViewCommand(CLI::App& app, const GlobalOptions& global, int* exit_code) {
-  auto flags = std::make_shared<std::tuple<std::string, std::string, std::string>>();
+  auto flags = std::make_shared<
+      std::tuple<std::string, std::string, std::string, std::vector<std::string>>>();
   CLI::App* v = app.add_subcommand("view", "Write a map as one self-contained HTML page");
   v->fallthrough();
   v->footer(
@@ -198,8 +245,12 @@ void AddViewCommand(CLI::App& app, const GlobalOptions& global, int* exit_code) 
   v->add_option("--out", std::get<1>(*flags), "The HTML file to write")->required();
   v->add_option("--events", std::get<2>(*flags),
                 "Timeline from a `stream --events-out` file instead of the map's decision log");
+  v->add_option("--frames", std::get<3>(*flags),
+                "ROBOT=FOLDER (repeatable): thumbnails from the folder ROBOT streamed, for places "
+                "the server has none of (learned from descriptors)");
   v->callback([&global, flags, exit_code] {
-    *exit_code = RunView(global, std::get<0>(*flags), std::get<1>(*flags), std::get<2>(*flags));
+    *exit_code = RunView(global, std::get<0>(*flags), std::get<1>(*flags), std::get<2>(*flags),
+                         std::get<3>(*flags));
   });
 }
 

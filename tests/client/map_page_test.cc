@@ -1,8 +1,8 @@
 // topos-client view against a real server, the page loaded in a real
 // headless browser (Debian's chromium): it loads without console or script
 // errors and shows every place of the map (a card and a tree leaf each,
-// every thumbnail decoded), the server's place tree and every decision. Skips visibly without
-// chromium.
+// every thumbnail decoded), the server's place tree and every decision; a descriptor
+// robot's page with thumbnails from its own frames. Skips visibly without chromium.
 #include <unistd.h>
 
 #include <fstream>
@@ -107,6 +107,45 @@ TEST_F(CliTest, MapPageLoadsInABrowserAndShowsEveryPlace) {
   // Chromium reports page errors on stderr ("Uncaught ..." console lines).
   EXPECT_THAT(browser.err, Not(HasSubstr("Uncaught")));
   EXPECT_THAT(browser.err, Not(HasSubstr(":ERROR:CONSOLE")));
+}
+
+// A robot on a thin link sends descriptors: the server has no image of its
+// places, so the page takes their thumbnails from the robot's own frames
+// (--frames ROBOT=FOLDER), and the browser decodes every one.
+TEST_F(CliTest, MapPageOfADescriptorRobotTakesThumbnailsFromItsFrames) {
+  if (access(kChromium, X_OK) != 0) GTEST_SKIP() << "chromium is not installed";
+  const auto folder = SyntheticFolder("cloudy", 48);
+  CliResult walk = RunCli(With({"-q", "stream", "--map", "thin", "--robot", "thin-link",
+                                "--descriptors", "--images", folder}));
+  ASSERT_EQ(walk.exit_code, 0) << walk.err;
+  const int places = Count(RunCli(With({"places", "list", "thin"})).out, "place ");
+  ASSERT_GE(places, 2);
+
+  const auto bare = scratch_.path() / "bare.html";
+  ASSERT_EQ(RunCli(With({"view", "thin", "--out", bare.string()})).exit_code, 0);
+  std::stringstream bare_html;
+  bare_html << std::ifstream(bare).rdbuf();
+  EXPECT_EQ(Count(bare_html.str(), "no thumbnail"), places);  // the server keeps none
+
+  const auto page = scratch_.path() / "thin.html";
+  CliResult view = RunCli(
+      With({"view", "thin", "--out", page.string(), "--frames", "thin-link=" + folder.string()}));
+  ASSERT_EQ(view.exit_code, 0) << view.err;
+  std::vector<std::string> command = Chromium(scratch_.path() / "chrome-thin");
+  command.push_back("--dump-dom");
+  command.push_back("file://" + page.string());
+  CliResult browser = RunProgram(command);
+  ASSERT_EQ(browser.exit_code, 0) << browser.err;
+  EXPECT_EQ(CheckAttribute(browser.out, "data-errors"), "0");
+  EXPECT_EQ(CheckAttribute(browser.out, "data-thumbnails"), std::to_string(places));
+  EXPECT_EQ(CheckAttribute(browser.out, "data-images"), std::to_string(places));
+
+  EXPECT_NE(
+      RunCli(With({"view", "thin", "--out", page.string(), "--frames", "no-equals"})).exit_code, 0);
+  EXPECT_EQ(RunCli(With({"view", "thin", "--out", page.string(), "--frames",
+                         "thin-link=" + (scratch_.path() / "absent").string()}))
+                .exit_code,
+            6);  // source unreadable
 }
 
 }  // namespace

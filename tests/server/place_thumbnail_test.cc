@@ -1,10 +1,10 @@
-// Place thumbnails: the bounded JPEG made from one frame (place_thumbnail.h),
+// Place thumbnails: the bounded JPEG made from one frame (core/place_thumbnail.h),
 // the sample of candidate frames a session keeps (thumbnail_candidates.h),
 // and, over real loopback gRPC and a real RocksDB, the thumbnail a place
 // learned from JPEG frames carries in GetPlace/ListPlaces' full view only —
 // across a restart and an export/import — and that a place learned from
 // descriptors has none.
-#include "server/place_thumbnail.h"
+#include "core/place_thumbnail.h"
 
 #include <memory>
 #include <string>
@@ -23,9 +23,6 @@
 namespace topos::testing {
 namespace {
 
-using server::kThumbnailMaxBytes;
-using server::kThumbnailMaxSide;
-using server::MakeThumbnailJpeg;
 using server::ThumbnailCandidates;
 
 std::string Encode(const cv::Mat& image, const std::string& ext) {

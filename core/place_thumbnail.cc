@@ -1,4 +1,4 @@
-#include "server/place_thumbnail.h"
+#include "core/place_thumbnail.h"
 
 #include <algorithm>
 #include <vector>
@@ -8,7 +8,7 @@
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 
-namespace topos::server {
+namespace topos {
 namespace {
 
 // The imdecode flag that decodes `header` at the smallest DCT scale whose
@@ -59,4 +59,4 @@ absl::StatusOr<std::string> MakeThumbnailJpeg(std::string_view encoded) {
                                           kThumbnailMaxBytes, " bytes at quality 20"));
 }
 
-}  // namespace topos::server
+}  // namespace topos
