@@ -6,8 +6,8 @@
 // session offers every informative encoded frame and keeps an evenly spaced
 // sample of them: every `stride`-th offer, at most kMaxCandidates; when full,
 // every other one is dropped and the stride doubles. At most kMaxCandidates
-// frames (their encoded bytes) are held per session, copied only when kept
-// (about 2 * kMaxCandidates copies per place, whatever its length). When
+// frames (their encoded bytes) are held per session between offers, copied
+// only when kept (8 + 4 log2(n / 8) copies for a place of n frames). When
 // the place closes, Choose picks the kept member whose descriptor is
 // nearest the place's mean (its most typical view); DropThrough then
 // forgets the place's frames and restarts the sample.
