@@ -27,4 +27,4 @@ target_include_directories(topos_health_proto SYSTEM PUBLIC ${_health_out})
 target_compile_options(topos_health_proto PRIVATE -Wno-error)
 
 add_executable(topos-health-probe health_probe_main.cc)
-target_link_libraries(topos-health-probe PRIVATE topos_health_proto absl::strings)
+target_link_libraries(topos-health-probe PRIVATE topos_health_proto CLI11::CLI11)

@@ -7,46 +7,35 @@
 // Exit codes: 0 SERVING; 1 the server answered, but not SERVING (draining,
 // or an unknown service); 2 bad usage; 3 no answer within the deadline or
 // another RPC error. One line on stdout says which.
+//
+// Arguments are parsed with CLI11; --help lists them.
 #include <chrono>
 #include <iostream>
 #include <string>
 
-#include "absl/strings/numbers.h"
+#include "CLI/CLI.hpp"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
-
-namespace {
-
-constexpr char kUsage[] = "usage: topos-health-probe [--timeout-ms N] [--service NAME] HOST:PORT\n";
-
-}  // namespace
 
 int main(int argc, char** argv) {
   std::string target;
   std::string service;
   int timeout_ms = 2000;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if ((arg == "--timeout-ms" || arg == "--service") && i + 1 < argc) {
-      const std::string value = argv[++i];
-      if (arg == "--service") {
-        service = value;
-      } else if (!absl::SimpleAtoi(value, &timeout_ms) || timeout_ms <= 0) {
-        std::cerr << "topos-health-probe: --timeout-ms: not a positive number\n" << kUsage;
-        return 2;
-      }
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (target.empty() && arg.rfind("--", 0) != 0) {
-      target = arg;
-    } else {
-      std::cerr << "topos-health-probe: unexpected argument '" << arg << "'\n" << kUsage;
-      return 2;
-    }
-  }
-  if (target.empty()) {
-    std::cerr << "topos-health-probe: give the server's HOST:PORT\n" << kUsage;
+  CLI::App app{
+      "topos-health-probe: asks a server's gRPC health service (grpc.health.v1) whether it is "
+      "SERVING. Exit 0: SERVING; 1: answered, not SERVING; 2: bad usage; 3: no answer."};
+  app.name("topos-health-probe");
+  app.add_option("target", target, "the server's HOST:PORT")->required();
+  app.add_option("--timeout-ms", timeout_ms, "deadline of the check (default 2000)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--service", service, "the service to ask about (default: the whole server)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "topos-health-probe: " << e.what() << "\nRun with --help for the options.\n";
     return 2;
   }
 
