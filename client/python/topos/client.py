@@ -276,6 +276,9 @@ class Client:
 
     # ---- places ----
     def list_places(self, map_id, full=False):
+        """Every place of the map (all pages), topos.v1.Place messages in id
+        order; `full` adds the means, the members and the thumbnail (a JPEG
+        of at most 96x96 px, b"" for places learned from descriptors)."""
         view = place_pb2.PLACE_VIEW_FULL if full else place_pb2.PLACE_VIEW_BASIC
         places, token = [], ""
         while True:
@@ -289,6 +292,7 @@ class Client:
                 return places
 
     def get_place(self, map_id, place_id, full=True):
+        """One place (`place_id` its number); full view by default, as list_places."""
         view = place_pb2.PLACE_VIEW_FULL if full else place_pb2.PLACE_VIEW_BASIC
         name = f"{_map_name(map_id)}/places/{place_id}"
         return self._call(self._stub.GetPlace, topos_service_pb2.GetPlaceRequest(name=name, view=view),
