@@ -55,21 +55,6 @@ struct StreamOutcome {
   grpc::Status status;
 };
 
-absl::StatusOr<topos::v1::Map> CreateMap(topos::v1::Topos::Stub* stub, const std::string& id) {
-  grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
-  topos::v1::CreateMapRequest request;
-  request.set_map_id(id);
-  topos::v1::Map map;
-  grpc::Status status = stub->CreateMap(&context, request, &map);
-  if (!status.ok()) {
-    // The gRPC code carries over (UNAUTHENTICATED, ALREADY_EXISTS, ...).
-    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
-                        absl::StrCat("CreateMap(", id, ") failed: ", status.error_message()));
-  }
-  return map;
-}
-
 void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs,
                const std::string& map_name, int index, int width, int height,
                Clock::time_point start, Clock::time_point stop_sending, StreamOutcome* out) {
@@ -83,8 +68,8 @@ void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs
         return args;
       }());
   if (!channel.ok()) {  // RunLoad made one with the same options
-    out->status = grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                               std::string(channel.status().message()));
+    out->status =
+        grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::string(channel.status().message()));
     return;
   }
   auto stub = topos::v1::Topos::NewStub(*channel);
@@ -128,8 +113,8 @@ void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs
   frame->mutable_encoded_image()->set_height(height);
   // Paced: frame i is due at start + phase + (i - 1) * period.
   const bool paced = options.fps > 0.0;
-  const std::chrono::nanoseconds period(
-      paced ? static_cast<int64_t>(1e9 / options.fps) : int64_t{0});
+  const std::chrono::nanoseconds period(paced ? static_cast<int64_t>(1e9 / options.fps)
+                                              : int64_t{0});
   const Clock::time_point first_due = start + period * index / options.streams;
   for (int i = 1; writable && i <= n && Clock::now() < stop_sending; ++i) {
     frame->set_sequence_number(i);
@@ -174,6 +159,21 @@ class FirstError {
 
 }  // namespace
 
+absl::StatusOr<topos::v1::Map> CreateBenchMap(topos::v1::Topos::Stub* stub, const std::string& id) {
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  topos::v1::CreateMapRequest request;
+  request.set_map_id(id);
+  topos::v1::Map map;
+  grpc::Status status = stub->CreateMap(&context, request, &map);
+  if (!status.ok()) {
+    // The gRPC code carries over (UNAUTHENTICATED, ALREADY_EXISTS, ...).
+    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
+                        absl::StrCat("CreateMap(", id, ") failed: ", status.error_message()));
+  }
+  return map;
+}
+
 absl::Status LoadOptions::Validate() const {
   if (!absl::StartsWith(target, "127.0.0.1:") && !absl::StartsWith(target, "localhost:")) {
     return absl::InvalidArgumentError(
@@ -213,13 +213,13 @@ absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
   std::vector<std::string> map_names;
   if (options.shared_map) {
     absl::StatusOr<topos::v1::Map> map =
-        CreateMap(admin.get(), absl::StrCat(options.map_prefix, "-shared"));
+        CreateBenchMap(admin.get(), absl::StrCat(options.map_prefix, "-shared"));
     if (!map.ok()) return map.status();
     map_names.assign(options.streams, map->name());
   } else {
     for (int i = 0; i < options.streams; ++i) {
       absl::StatusOr<topos::v1::Map> map =
-          CreateMap(admin.get(), absl::StrCat(options.map_prefix, "-", i));
+          CreateBenchMap(admin.get(), absl::StrCat(options.map_prefix, "-", i));
       if (!map.ok()) return map.status();
       map_names.push_back(map->name());
     }

@@ -30,6 +30,7 @@
 
 #include "absl/status/statusor.h"
 #include "client/channel_security.h"
+#include "topos/v1/topos_service.grpc.pb.h"
 
 namespace topos::bench {
 
@@ -71,6 +72,10 @@ struct LoadResult {
   // were due (the robot's camera would have dropped or queued them).
   int64_t late_frames = 0;
 };
+
+// Creates map `id` with the default config (30 s deadline); the gRPC code
+// carries over (UNAUTHENTICATED, ALREADY_EXISTS, ...).
+absl::StatusOr<topos::v1::Map> CreateBenchMap(topos::v1::Topos::Stub* stub, const std::string& id);
 
 // Runs the streams against options.target; `jpegs` are cycled per stream.
 absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,

@@ -9,6 +9,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
+#include "bench/lib/load_generator.h"
 #include "grpcpp/grpcpp.h"
 #include "opencv2/core.hpp"
 #include "opencv2/imgcodecs.hpp"
@@ -77,17 +78,10 @@ absl::StatusOr<StallResult> RunStalledReaders(const StallOptions& options,
       grpc::CreateChannel(options.target, grpc::InsecureChannelCredentials()));
   std::vector<std::string> maps;
   for (int i = 0; i < options.streams; ++i) {
-    grpc::ClientContext context;
-    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
-    topos::v1::CreateMapRequest request;
-    request.set_map_id(absl::StrCat(options.map_prefix, "-", i));
-    topos::v1::Map map;
-    const grpc::Status status = admin->CreateMap(&context, request, &map);
-    if (!status.ok()) {
-      return absl::UnavailableError(absl::StrCat("CreateMap(", request.map_id(),
-                                                 ") failed: ", status.error_message()));
-    }
-    maps.push_back(map.name());
+    absl::StatusOr<topos::v1::Map> map =
+        CreateBenchMap(admin.get(), absl::StrCat(options.map_prefix, "-", i));
+    if (!map.ok()) return map.status();
+    maps.push_back(map->name());
   }
 
   std::vector<std::unique_ptr<StreamState>> states;
@@ -101,8 +95,8 @@ absl::StatusOr<StallResult> RunStalledReaders(const StallOptions& options,
       grpc::ChannelArguments args;
       args.SetInt("grpc.use_local_subchannel_pool", 1);  // one connection per robot
       args.SetMaxSendMessageSize(64 << 20);
-      auto stub = topos::v1::Topos::NewStub(grpc::CreateCustomChannel(
-          options.target, grpc::InsecureChannelCredentials(), args));
+      auto stub = topos::v1::Topos::NewStub(
+          grpc::CreateCustomChannel(options.target, grpc::InsecureChannelCredentials(), args));
       state.context.set_deadline(
           std::chrono::system_clock::now() +
           std::chrono::milliseconds(static_cast<int64_t>((options.hold_s + 120.0) * 1000.0)));
