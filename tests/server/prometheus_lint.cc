@@ -8,7 +8,6 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <regex>
 #include <sstream>
 
 #include "absl/strings/ascii.h"
@@ -21,14 +20,23 @@
 namespace topos::testing {
 namespace {
 
-const std::regex& MetricName() {
-  static const std::regex re("[a-zA-Z_:][a-zA-Z0-9_:]*");
-  return re;
+// The exposition format's name grammars, [a-zA-Z_:][a-zA-Z0-9_:]* for metrics and
+// [a-zA-Z_][a-zA-Z0-9_]* for labels. Written out rather than as std::regex: GCC 12
+// warns (maybe-uninitialized, an error under -Werror) inside <regex> in the ASan build.
+bool IsNameChar(char c, bool first, bool colon_allowed) {
+  if (absl::ascii_isalpha(static_cast<unsigned char>(c)) || c == '_') return true;
+  if (c == ':') return colon_allowed;
+  return !first && absl::ascii_isdigit(static_cast<unsigned char>(c));
 }
-const std::regex& LabelName() {
-  static const std::regex re("[a-zA-Z_][a-zA-Z0-9_]*");
-  return re;
+bool IsName(const std::string& name, bool colon_allowed) {
+  if (name.empty()) return false;
+  for (size_t i = 0; i < name.size(); ++i) {
+    if (!IsNameChar(name[i], i == 0, colon_allowed)) return false;
+  }
+  return true;
 }
+bool IsMetricName(const std::string& name) { return IsName(name, /*colon_allowed=*/true); }
+bool IsLabelName(const std::string& name) { return IsName(name, /*colon_allowed=*/false); }
 
 bool ParseValue(const std::string& text, double* value) {
   if (text == "+Inf" || text == "Inf") {
@@ -219,7 +227,7 @@ std::vector<std::string> LintPrometheusText(const std::string& text,
   std::set<std::string> series_seen;
   for (const auto& [name, family] : *families) {
     const std::string where = absl::StrCat("family ", name);
-    if (!std::regex_match(name, MetricName())) problems.push_back(where + ": invalid name");
+    if (!IsMetricName(name)) problems.push_back(where + ": invalid name");
     if (family.help.empty() || family.help == " ") problems.push_back(where + ": no # HELP text");
     if (family.type.empty()) {
       problems.push_back(where + ": no # TYPE line (or a sample outside its family's block)");
@@ -236,7 +244,7 @@ std::vector<std::string> LintPrometheusText(const std::string& text,
         problems.push_back(where + ": series " + SeriesKey(sample, false) + " appears twice");
       }
       for (const auto& [label, value] : sample.labels) {
-        if (!std::regex_match(label, LabelName()) || absl::StartsWith(label, "__")) {
+        if (!IsLabelName(label) || absl::StartsWith(label, "__")) {
           problems.push_back(where + ": invalid label name " + label);
         }
       }
