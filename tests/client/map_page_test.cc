@@ -6,7 +6,6 @@
 #include <unistd.h>
 
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -39,14 +38,22 @@ std::vector<std::string> Chromium(const std::filesystem::path& profile) {
           "--v=0"};
 }
 
-// The value of `attribute` on the #page-check element of a dumped DOM.
+// The value of `attribute` on the #page-check element of a dumped DOM. Plain string
+// search, not std::regex: GCC 12 reports maybe-uninitialized inside <regex> in the
+// ASan+UBSan build (an error under -Werror).
 std::string CheckAttribute(const std::string& dom, const std::string& attribute) {
-  std::smatch match;
-  const std::regex element("<p[^>]*id=\"page-check\"[^>]*>");
-  if (!std::regex_search(dom, match, element)) return "";
-  const std::string tag = match.str();
-  const std::regex value(attribute + "=\"([^\"]*)\"");
-  return std::regex_search(tag, match, value) ? match[1].str() : "";
+  const size_t id = dom.find("id=\"page-check\"");
+  if (id == std::string::npos) return "";
+  const size_t open = dom.rfind("<p", id);
+  const size_t close = dom.find('>', id);
+  if (open == std::string::npos || close == std::string::npos) return "";
+  const std::string tag = dom.substr(open, close - open);
+  const std::string key = " " + attribute + "=\"";
+  const size_t start = tag.find(key);
+  if (start == std::string::npos) return "";
+  const size_t value = start + key.size();
+  const size_t end = tag.find('"', value);
+  return end == std::string::npos ? "" : tag.substr(value, end - value);
 }
 
 int Count(const std::string& text, const std::string& what) {
