@@ -1,6 +1,5 @@
 // docs/metrics.md names exactly the metric families the server exports.
 #include <fstream>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -17,12 +16,18 @@ TEST(MetricsDocTest, TheTableNamesEveryExportedMetricAndNoOther) {
   ASSERT_TRUE(in) << "docs/metrics.md is missing";
   std::stringstream text;
   text << in.rdbuf();
-  // The table's first column: | `topos_...` |
+  // The table's first column: | `topos_...` |. Read line by line, not with std::regex:
+  // GCC 12 reports maybe-uninitialized inside <regex> in the ASan+UBSan build.
   std::set<std::string> documented;
-  const std::regex row(R"(\n\| `(topos_[a-z_]+)` \|)");
-  const std::string doc = text.str();
-  for (std::sregex_iterator it(doc.begin(), doc.end(), row), end; it != end; ++it) {
-    documented.insert((*it)[1]);
+  const std::string kOpen = "| `topos_";
+  for (std::string line; std::getline(text, line);) {
+    if (line.rfind(kOpen, 0) != 0) continue;
+    const size_t end = line.find("` |", kOpen.size());
+    if (end == std::string::npos) continue;
+    const std::string name = line.substr(3, end - 3);  // after "| `"
+    if (name.find_first_not_of("abcdefghijklmnopqrstuvwxyz_") == std::string::npos) {
+      documented.insert(name);
+    }
   }
 
   ServerMetrics metrics("test");
