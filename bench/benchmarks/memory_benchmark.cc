@@ -1,215 +1,65 @@
 // Place memory latency and size at 10 .. 100000 learned places.
 //
-// Synthetic fleet map: N places spread uniformly over a 2-D area (z in
-// [-1, 1]²). A place's mean descriptor is a common positive log-like profile
-// (10 + 3 sin(0.05 i)) plus an isometric linear embedding of its position
-// (two orthonormal 600-d directions, scaled so each coordinate moves by at
-// most about ±3); its 4 frames vary around that mean along 3 fixed
-// directions (sd 0.085 per value in total, like viewpoint changes) plus
-// isotropic noise (sd 0.01), re-centred so the frames' mean is the place mean. Queries are 8 fresh
-// frames of a learned place.
+// The fixture is the synthetic fleet map of bench/lib/synthetic_map.h (N
+// places of 4 frames, the exact single-linkage hierarchy handed to
+// PlaceMemory::BulkLearn), built once per process and size. Queries are 8
+// fresh frames of a learned place.
 //
-// Because the embedding is isometric, the Euclidean distances between place
-// means equal (up to float rounding) the 2-D distances between positions, so
-// the fixture gets the exact single-linkage hierarchy from Kruskal's MST over
-// the 2-D neighbour pairs (a grid of about one place per cell, pairs within 3
-// cells; the build checks that every MST edge is shorter than that reach, which
-// makes the MST exact), in O(N log N) instead of SLINK's O(N² d), and hands it
-// to PlaceMemory::BulkLearn. Each fixture is built once per process and reused.
+// The second argument is the descriptor length: 600 (the bubbles; default
+// PlaceMemoryOptions, the thesis's τ_r 1.8 walk) or 756 (the map defaults'
+// place view, the gradient block, with DefaultPipelineOptions().memory: the
+// best-place rule, one column of sideways shift, SVM γ 0.1).
 //
 // Each benchmark iteration runs a batch of operations (50 recognitions or 20
 // learns), each timed here, so the percentiles have samples even when a
 // 100000-place iteration takes most of --benchmark_min_time.
 // Counters: p50_ms / p99_ms over those per-operation wall timings and
-// cpu_p50_ms / cpu_p99_ms over their thread CPU times; for BM_Learn
+// cpu_p50_ms / cpu_p99_ms over their thread CPU times; descriptor_length;
+// for BM_Learn
 // also changed_nodes (tree nodes whose SLINK entry changed, i.e. the new
 // leaf's ancestors, refreshed per learn), exact_distances (anchor distances
 // SLINK needed exactly, per learn; the rest were lower bounds) and trainings
 // (SVMs trained per learn);
 // bytes_per_place = PlaceMemory::MemoryBytes() / N, build_s = fixture build
-// time. BM_Learn learns into a copy of the fixture (the shared 100000 fixture
-// itself at N = 100000, growing it by at most 0.05%).
+// time. BM_Learn learns into a copy of the fixture (the shared 100000
+// fixtures themselves at N = 100000, growing them by at most 0.05%).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
 
 #include <algorithm>
-#include <array>
 #include <chrono>
-#include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <ctime>
-#include <limits>
 #include <map>
 #include <memory>
-#include <numeric>
-#include <random>
 #include <string>
-#include <unordered_map>
+#include <utility>
 #include <vector>
 
+#include "bench/lib/synthetic_map.h"
 #include "benchmark/benchmark.h"
 #include "core/detected_place.h"
+#include "core/frame_features.h"
 #include "core/place_memory.h"
-#include "core/slink.h"
+#include "core/pipeline_options.h"
 
 namespace topos {
 namespace {
 
-constexpr int kDim = kBubbleDescriptorLength;
 constexpr int kFramesPerPlace = 4;
 constexpr int kQueryFrames = 8;
 constexpr int kRecognizeBatch = 50;
 constexpr int kLearnBatch = 20;
-constexpr double kEmbeddingScale = 52.0;  // ≈ 3 · sqrt(300): ±3 per value at |z| = 1
 
-class SyntheticMap {
- public:
-  explicit SyntheticMap(int count) : positions_(count) {
-    std::mt19937 rng(12345);
-    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-    for (auto& p : positions_) p = {u(rng), u(rng)};
-    profile_.resize(kDim);
-    for (int i = 0; i < kDim; ++i) profile_[i] = 10.0 + 3.0 * std::sin(0.05 * i);
-    // Two orthonormal directions (Gram–Schmidt on smooth patterns).
-    Eigen::VectorXd a(kDim), b(kDim);
-    for (int i = 0; i < kDim; ++i) {
-      a[i] = std::sin(0.031 * i + 0.3);
-      b[i] = std::cos(0.017 * i + 1.1);
-    }
-    a.normalize();
-    b -= a.dot(b) * a;
-    b.normalize();
-    axes_ = {a, b};
-    std::mt19937 mode_rng(999);
-    std::normal_distribution<double> g(0.0, 0.085 / std::sqrt(3.0));
-    modes_.assign(3, std::vector<double>(kDim));
-    for (auto& m : modes_) {
-      for (double& v : m) v = g(mode_rng);
-    }
-  }
+using bench::SyntheticMap;
 
-  int size() const { return static_cast<int>(positions_.size()); }
-
-  std::vector<double> Mean(int place) const {
-    std::vector<double> m(profile_);
-    for (int i = 0; i < kDim; ++i) {
-      m[i] += kEmbeddingScale *
-              (positions_[place][0] * axes_[0][i] + positions_[place][1] * axes_[1][i]);
-    }
-    return m;
-  }
-
-  DetectedPlace Frames(int place, int frames, uint32_t seed) const {
-    const std::vector<double> mean = Mean(place);
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> noise(0.0, 0.01);
-    std::normal_distribution<double> unit(0.0, 1.0);
-    std::vector<std::vector<double>> n(frames, std::vector<double>(kDim));
-    std::vector<double> centre(kDim, 0.0);
-    for (auto& f : n) {
-      double c[3] = {unit(rng), unit(rng), unit(rng)};
-      for (int i = 0; i < kDim; ++i) {
-        f[i] = noise(rng) + c[0] * modes_[0][i] + c[1] * modes_[1][i] + c[2] * modes_[2][i];
-        centre[i] += f[i] / frames;
-      }
-    }
-    DetectedPlace d;
-    Subplace all;
-    for (int k = 0; k < frames; ++k) {
-      std::vector<float> x(kDim);
-      for (int i = 0; i < kDim; ++i) x[i] = static_cast<float>(mean[i] + n[k][i] - centre[i]);
-      all.members.push_back(k);
-      d.frame_ids.push_back(static_cast<uint64_t>(place) * 1000 + k);
-      d.descriptors.push_back(std::move(x));
-    }
-    d.subplaces.push_back(std::move(all));
-    return d;
-  }
-
-  // The exact single-linkage hierarchy of the place means, in place order:
-  // Delaunay edges -> Kruskal MST -> pointer representation (a merge of
-  // clusters with highest leaves a < b sets π(a) = b, λ(a) = height).
-  absl::StatusOr<SlinkHierarchy> Hierarchy() const {
-    const int n = size();
-    // Candidate edges: every pair in the same or a nearby cell of a grid with
-    // about one place per cell, i.e. every pair closer than kReach cells.
-    constexpr int kReach = 3;
-    const int cells = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(n))));
-    const double cell = 2.0 / cells;
-    auto cell_of = [&](float v) {
-      return std::clamp(static_cast<int>((v + 1.0f) / cell), 0, cells - 1);
-    };
-    std::vector<std::vector<int>> grid(static_cast<size_t>(cells) * cells);
-    for (int i = 0; i < n; ++i) {
-      grid[static_cast<size_t>(cell_of(positions_[i][1])) * cells + cell_of(positions_[i][0])]
-          .push_back(i);
-    }
-    struct Edge {
-      double w;
-      int u, v;
-    };
-    std::vector<Edge> weighted;
-    for (int i = 0; i < n; ++i) {
-      const int cx = cell_of(positions_[i][0]), cy = cell_of(positions_[i][1]);
-      for (int y = std::max(0, cy - kReach); y <= std::min(cells - 1, cy + kReach); ++y) {
-        for (int x = std::max(0, cx - kReach); x <= std::min(cells - 1, cx + kReach); ++x) {
-          for (int j : grid[static_cast<size_t>(y) * cells + x]) {
-            if (j > i) weighted.push_back({Distance(i, j), i, j});
-          }
-        }
-      }
-    }
-    // Every pair closer than this is a candidate, so a spanning tree of
-    // shorter candidate edges is the exact MST (Kruskal never reaches the rest).
-    const double exact_below = kEmbeddingScale * kReach * cell;
-    std::sort(weighted.begin(), weighted.end(), [](const Edge& x, const Edge& y) {
-      return x.w < y.w || (x.w == y.w && (x.u < y.u || (x.u == y.u && x.v < y.v)));
-    });
-    std::vector<int> parent(n), highest(n);
-    std::iota(parent.begin(), parent.end(), 0);
-    std::iota(highest.begin(), highest.end(), 0);
-    auto find = [&parent](int i) {
-      while (parent[i] != i) i = parent[i] = parent[parent[i]];
-      return i;
-    };
-    std::vector<int> pointer(n);
-    std::vector<double> height(n);
-    std::iota(pointer.begin(), pointer.end(), 0);
-    height.assign(n, std::numeric_limits<double>::infinity());
-    int merges = 0;
-    double longest = 0.0;
-    for (const Edge& e : weighted) {
-      const int ru = find(e.u), rv = find(e.v);
-      if (ru == rv) continue;
-      const int a = std::min(highest[ru], highest[rv]);
-      const int b = std::max(highest[ru], highest[rv]);
-      pointer[a] = b;
-      height[a] = e.w;
-      longest = std::max(longest, e.w);
-      parent[ru] = rv;
-      highest[rv] = b;
-      ++merges;
-    }
-    if (merges != n - 1) return absl::InternalError("candidate graph is not connected");
-    if (longest >= exact_below && cells > 2 * kReach + 1) {
-      return absl::InternalError("an MST edge is longer than the candidate reach");
-    }
-    return SlinkHierarchy::FromArrays(std::move(pointer), std::move(height));
-  }
-
- private:
-  double Distance(int a, int b) const {
-    const double dx = positions_[a][0] - positions_[b][0];
-    const double dy = positions_[a][1] - positions_[b][1];
-    return kEmbeddingScale * std::sqrt(dx * dx + dy * dy);
-  }
-
-  std::vector<std::array<float, 2>> positions_;
-  std::vector<double> profile_;
-  std::array<Eigen::VectorXd, 2> axes_;
-  std::vector<std::vector<double>> modes_;
-};
+// The memory options of a descriptor length (see the file comment).
+PlaceMemoryOptions OptionsFor(int length) {
+  if (length == kGradientBlockLength) return DefaultPipelineOptions().memory;
+  PlaceMemoryOptions options;
+  options.descriptor_length = length;
+  return options;
+}
 
 struct Fixture {
   std::unique_ptr<SyntheticMap> map;
@@ -218,24 +68,16 @@ struct Fixture {
   std::string error;
 };
 
-Fixture& GetFixture(int n) {
-  static std::map<int, Fixture> fixtures;
-  Fixture& f = fixtures[n];
+Fixture& GetFixture(int n, int length) {
+  static std::map<std::pair<int, int>, Fixture> fixtures;
+  Fixture& f = fixtures[{n, length}];
   if (f.memory != nullptr || !f.error.empty()) return f;
   const auto start = std::chrono::steady_clock::now();
-  f.map = std::make_unique<SyntheticMap>(n);
-  std::vector<DetectedPlace> places;
-  places.reserve(n);
-  for (int i = 0; i < n; ++i) places.push_back(f.map->Frames(i, kFramesPerPlace, 1000003u * i + 1));
-  absl::StatusOr<SlinkHierarchy> hierarchy = f.map->Hierarchy();
-  absl::StatusOr<PlaceMemory> memory = PlaceMemory::Create({});
-  if (!hierarchy.ok() || !memory.ok()) {
-    f.error =
-        std::string(hierarchy.ok() ? memory.status().message() : hierarchy.status().message());
-    return f;
-  }
-  if (absl::Status s = memory->BulkLearn(places, "bench", &*hierarchy); !s.ok()) {
-    f.error = std::string(s.message());
+  f.map = std::make_unique<SyntheticMap>(n, length);
+  absl::StatusOr<PlaceMemory> memory =
+      bench::BuildSyntheticMemory(*f.map, OptionsFor(length), kFramesPerPlace);
+  if (!memory.ok()) {
+    f.error = std::string(memory.status().message());
     return f;
   }
   f.memory = std::make_unique<PlaceMemory>(*std::move(memory));
@@ -279,7 +121,8 @@ void ReportPercentiles(benchmark::State& state, std::vector<double> ms, std::vec
 
 void BM_Recognize(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  Fixture& f = GetFixture(n);
+  const int length = static_cast<int>(state.range(1));
+  Fixture& f = GetFixture(n, length);
   if (!f.error.empty()) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -308,13 +151,15 @@ void BM_Recognize(benchmark::State& state) {
   state.counters["recognised_fraction"] =
       static_cast<double>(recognised) / static_cast<double>(ms.size());
   ReportPercentiles(state, std::move(ms), std::move(cpu));
+  state.counters["descriptor_length"] = length;
   state.counters["bytes_per_place"] = static_cast<double>(f.memory->MemoryBytes()) / n;
   state.counters["build_s"] = f.build_seconds;
 }
 
 void BM_Learn(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  Fixture& f = GetFixture(n);
+  const int length = static_cast<int>(state.range(1));
+  Fixture& f = GetFixture(n, length);
   if (!f.error.empty()) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -323,7 +168,7 @@ void BM_Learn(benchmark::State& state) {
   if (n < 100000) copy = std::make_unique<PlaceMemory>(*f.memory);
   PlaceMemory& memory = copy != nullptr ? *copy : *f.memory;
   // New places at fresh positions of a second map of the same area.
-  SyntheticMap fresh(64);
+  SyntheticMap fresh(64, length);
   std::vector<double> ms, cpu;
   int next = 0;
   int64_t path_nodes = 0;
@@ -355,18 +200,18 @@ void BM_Learn(benchmark::State& state) {
   state.counters["trainings"] =
       static_cast<double>(memory.training_count() - trainings_before) / learns;
   ReportPercentiles(state, std::move(ms), std::move(cpu));
+  state.counters["descriptor_length"] = length;
   state.counters["bytes_per_place"] = static_cast<double>(memory.MemoryBytes()) / memory.size();
 }
 
-BENCHMARK(BM_Recognize)
-    ->Arg(10)
-    ->Arg(100)
-    ->Arg(1000)
-    ->Arg(10000)
-    ->Arg(100000)
-    ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Learn)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(
-    benchmark::kMillisecond);
+void Sizes(benchmark::internal::Benchmark* b) {
+  for (int n : {10, 100, 1000, 10000, 100000}) b->Args({n, kBubbleDescriptorLength});
+  for (int n : {1000, 10000, 100000}) b->Args({n, kGradientBlockLength});
+  b->Unit(benchmark::kMillisecond);
+}
+
+BENCHMARK(BM_Recognize)->Apply(Sizes);
+BENCHMARK(BM_Learn)->Apply(Sizes);
 
 }  // namespace
 }  // namespace topos
