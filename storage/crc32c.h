@@ -10,8 +10,13 @@
 namespace topos::storage {
 
 // Extends `crc` (the CRC-32C of some prefix, 0 for none) with `data`.
-// Crc32cExtend(Crc32cExtend(0, a), b) == Crc32c(a + b).
+// Crc32cExtend(Crc32cExtend(0, a), b) == Crc32c(a + b). Uses the CPU's
+// crc32 instruction where there is one (x86-64 with SSE4.2).
 uint32_t Crc32cExtend(uint32_t crc, std::string_view data);
+
+// The same CRC one table step per byte, on any CPU: the plain reference
+// Crc32cExtend is tested against.
+uint32_t Crc32cExtendPortable(uint32_t crc, std::string_view data);
 
 // The CRC-32C of `data`. Crc32c("123456789") == 0xE3069283.
 inline uint32_t Crc32c(std::string_view data) { return Crc32cExtend(0, data); }

@@ -1,6 +1,7 @@
 #include "storage/record_envelope.h"
 
 #include <string>
+#include <string_view>
 
 #include "gtest/gtest.h"
 #include "storage/crc32c.h"
@@ -15,6 +16,23 @@ TEST(Crc32cTest, MatchesTheStandardCheckValue) {
 
 TEST(Crc32cTest, ExtendEqualsWholeString) {
   EXPECT_EQ(Crc32cExtend(Crc32c("hello "), "world"), Crc32c("hello world"));
+}
+
+TEST(Crc32cTest, EqualsThePortableTableAtEveryLengthAndAlignment) {
+  std::string bytes(4096 + 16, '\0');
+  uint32_t x = 12345;
+  for (char& c : bytes) {
+    x = x * 1103515245u + 12345u;
+    c = static_cast<char>(x >> 24);
+  }
+  EXPECT_EQ(Crc32cExtendPortable(0, "123456789"), 0xE3069283u);
+  for (size_t offset = 0; offset < 9; ++offset) {
+    for (size_t length : {0, 1, 7, 8, 9, 15, 16, 17, 63, 64, 65, 1000, 4096}) {
+      const std::string_view data(bytes.data() + offset, length);
+      EXPECT_EQ(Crc32c(data), Crc32cExtendPortable(0, data)) << offset << " " << length;
+      EXPECT_EQ(Crc32cExtend(0xDEADBEEFu, data), Crc32cExtendPortable(0xDEADBEEFu, data));
+    }
+  }
 }
 
 TEST(RecordEnvelopeTest, RoundTripsAnyPayload) {
