@@ -39,6 +39,23 @@ absl::StatusOr<Proto> Parse(const std::string& bytes, const std::string& what) {
   return proto;
 }
 
+// Calls `f` on every record of `kind` after `after_key`, in key order, read
+// kRecordPage at a time so a big map's raw bytes are never all held at once
+// beside what they parse into. Pages are separate reads: callers hold the
+// map's single writer (nothing else writes the map meanwhile).
+constexpr int kRecordPage = 256;
+template <typename F>
+absl::Status ForEachRecordPage(storage::MapStore* store, const std::string& map_id,
+                               topos::v1::RecordKind kind, std::string after_key, F f) {
+  while (true) {
+    TOPOS_ASSIGN_OR_RETURN(std::vector<StoredRecord> page,
+                           store->ListRecords(map_id, kind, after_key, kRecordPage));
+    for (const StoredRecord& record : page) TOPOS_RETURN_IF_ERROR(f(record));
+    if (static_cast<int>(page.size()) < kRecordPage) return absl::OkStatus();
+    after_key = page.back().key;
+  }
+}
+
 }  // namespace
 
 RecordWrite PutPlace(uint64_t place_id, const topos::v1::LearnedPlaceRecord& record) {
@@ -87,32 +104,37 @@ absl::StatusOr<std::optional<topos::v1::PlaceThumbnailRecord>> ReadThumbnail(
   return std::optional<topos::v1::PlaceThumbnailRecord>(std::move(record));
 }
 
-absl::StatusOr<std::optional<topos::v1::MemoryState>> ReadMemoryState(storage::MapStore* store,
-                                                                      const std::string& map_id) {
+absl::StatusOr<topos::v1::MemoryState*> ReadMemoryState(storage::MapStore* store,
+                                                        const std::string& map_id,
+                                                        google::protobuf::Arena* arena) {
   TOPOS_ASSIGN_OR_RETURN(std::optional<std::string> header,
                          store->GetRecord(map_id, RECORD_KIND_TREE, kHeaderKey));
-  if (!header.has_value()) return std::optional<topos::v1::MemoryState>();
-  TOPOS_ASSIGN_OR_RETURN(topos::v1::MemoryState state,
-                         Parse<topos::v1::MemoryState>(*header, "memory header"));
-  state.clear_places();
-  state.clear_nodes();
-  TOPOS_ASSIGN_OR_RETURN(std::vector<StoredRecord> places,
-                         store->ListRecords(map_id, RECORD_KIND_PLACE, "", 0));
-  for (const StoredRecord& record : places) {
-    TOPOS_ASSIGN_OR_RETURN(*state.add_places(), Parse<topos::v1::LearnedPlaceRecord>(
-                                                    record.value, "place " + record.key));
+  if (!header.has_value()) return nullptr;
+  auto* state = google::protobuf::Arena::CreateMessage<topos::v1::MemoryState>(arena);
+  if (!state->ParseFromString(*header)) {
+    return absl::DataLossError("stored memory header does not parse");
   }
-  std::sort(state.mutable_places()->begin(), state.mutable_places()->end(),
-            [](const auto& a, const auto& b) { return a.leaf_index() < b.leaf_index(); });
+  state->clear_places();
+  state->clear_nodes();
+  TOPOS_RETURN_IF_ERROR(ForEachRecordPage(
+      store, map_id, RECORD_KIND_PLACE, "", [state](const StoredRecord& record) {
+        if (!state->add_places()->ParseFromString(record.value)) {
+          return absl::DataLossError(absl::StrCat("stored place ", record.key, " does not parse"));
+        }
+        return absl::OkStatus();
+      }));
+  std::sort(state->mutable_places()->pointer_begin(), state->mutable_places()->pointer_end(),
+            [](const auto* a, const auto* b) { return a->leaf_index() < b->leaf_index(); });
   // "header" sorts before "node/", so listing after the prefix skips it.
-  TOPOS_ASSIGN_OR_RETURN(std::vector<StoredRecord> nodes,
-                         store->ListRecords(map_id, RECORD_KIND_TREE, kNodePrefix, 0));
-  for (const StoredRecord& record : nodes) {
-    if (record.key.rfind(kNodePrefix, 0) != 0) continue;
-    TOPOS_ASSIGN_OR_RETURN(*state.add_nodes(),
-                           Parse<topos::v1::TreeNodeRecord>(record.value, "tree " + record.key));
-  }
-  return std::optional<topos::v1::MemoryState>(std::move(state));
+  TOPOS_RETURN_IF_ERROR(ForEachRecordPage(
+      store, map_id, RECORD_KIND_TREE, kNodePrefix, [state](const StoredRecord& record) {
+        if (record.key.rfind(kNodePrefix, 0) != 0) return absl::OkStatus();
+        if (!state->add_nodes()->ParseFromString(record.value)) {
+          return absl::DataLossError(absl::StrCat("stored tree ", record.key, " does not parse"));
+        }
+        return absl::OkStatus();
+      }));
+  return state;
 }
 
 absl::StatusOr<std::vector<PlaceEventRecord>> ReadPlaceEvents(storage::MapStore* store,

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "google/protobuf/arena.h"
 #include "google/protobuf/timestamp.pb.h"
 #include "storage/map_store.h"
 #include "topos/v1/detector_state.pb.h"
@@ -57,10 +58,14 @@ storage::RecordWrite PutThumbnail(uint64_t place_id, const topos::v1::PlaceThumb
 
 // ---- Reads (DATA_LOSS naming the record when one does not parse) -------------
 
-// The stored memory of map `map_id` (header, places in leaf order, nodes), or
-// nullopt for a map that never learned a place (no header).
-absl::StatusOr<std::optional<topos::v1::MemoryState>> ReadMemoryState(storage::MapStore* store,
-                                                                      const std::string& map_id);
+// The stored memory of map `map_id` (header, places in leaf order, nodes),
+// allocated on `arena` (a map of 10^5 places is millions of small arrays:
+// BENCHMARKS.md, "Cold start"), or nullptr for a map that never learned a
+// place (no header). Reads the records a page at a time: call it as the
+// map's single writer.
+absl::StatusOr<topos::v1::MemoryState*> ReadMemoryState(storage::MapStore* store,
+                                                        const std::string& map_id,
+                                                        google::protobuf::Arena* arena);
 
 // A stored place event, as much of it as a reload needs.
 struct PlaceEventRecord {

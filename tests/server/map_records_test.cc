@@ -5,6 +5,7 @@
 #include "server/map_records.h"
 
 #include <memory>
+#include <set>
 #include <string>
 
 #include "gtest/gtest.h"
@@ -133,9 +134,10 @@ TEST_F(MapRecordsStoreTest, PlaceEventsComeBackByNumberInEventOrder) {
 }
 
 TEST_F(MapRecordsStoreTest, AMapThatNeverLearnedHasNoMemoryState) {
-  auto state = ReadMemoryState(store_.get(), "m");
+  google::protobuf::Arena arena;
+  auto state = ReadMemoryState(store_.get(), "m", &arena);
   ASSERT_TRUE(state.ok()) << state.status();
-  EXPECT_FALSE(state->has_value());
+  EXPECT_EQ(*state, nullptr);
   topos::v1::MemoryState header;
   header.set_next_place_id(3);
   topos::v1::LearnedPlaceRecord second, first;
@@ -143,12 +145,53 @@ TEST_F(MapRecordsStoreTest, AMapThatNeverLearnedHasNoMemoryState) {
   first.set_leaf_index(0);
   Write({PutMemoryHeader(header), PutPlace(2, second), PutPlace(1, first),
          PutTreeNode(0, topos::v1::TreeNodeRecord())});
-  state = ReadMemoryState(store_.get(), "m");
-  ASSERT_TRUE(state.ok() && state->has_value()) << state.status();
+  state = ReadMemoryState(store_.get(), "m", &arena);
+  ASSERT_TRUE(state.ok() && *state != nullptr) << state.status();
+  EXPECT_EQ((*state)->GetArena(), &arena);
   EXPECT_EQ((*state)->next_place_id(), 3u);
   ASSERT_EQ((*state)->places_size(), 2);
   EXPECT_EQ((*state)->places(0).leaf_index(), 0u);  // leaf order
   EXPECT_EQ((*state)->nodes_size(), 1);
+}
+
+// The records are read a page at a time: a map of more records than a page
+// (and exactly a multiple of it) reads back whole, in leaf order.
+TEST_F(MapRecordsStoreTest, AMemoryOfManyPagesReadsBackWhole) {
+  for (int places : {700, 512}) {
+    const std::string map_id = "m" + std::to_string(places);
+    topos::v1::Map map;
+    map.set_name("maps/" + map_id);
+    ASSERT_TRUE(store_->CreateMap(map_id, map, "").ok());
+    storage::MapWriteBatch batch;
+    batch.map_id = map_id;
+    topos::v1::MemoryState header;
+    header.set_next_place_id(places + 1);
+    batch.writes.push_back(PutMemoryHeader(header));
+    for (int i = 0; i < places; ++i) {
+      topos::v1::LearnedPlaceRecord place;
+      place.set_place_id(i + 1);
+      place.set_leaf_index(places - 1 - i);  // leaf order is not key order
+      batch.writes.push_back(PutPlace(i + 1, place));
+      if (i + 1 < places) {
+        topos::v1::TreeNodeRecord node;
+        node.set_key(i);
+        batch.writes.push_back(PutTreeNode(i, node));
+      }
+    }
+    ASSERT_TRUE(store_->Write(batch).ok());
+    google::protobuf::Arena arena;
+    auto state = ReadMemoryState(store_.get(), map_id, &arena);
+    ASSERT_TRUE(state.ok() && *state != nullptr) << state.status();
+    ASSERT_EQ((*state)->places_size(), places);
+    ASSERT_EQ((*state)->nodes_size(), places - 1);
+    for (int i = 0; i < places; ++i) {
+      EXPECT_EQ((*state)->places(i).leaf_index(), static_cast<uint32_t>(i));
+      EXPECT_EQ((*state)->places(i).place_id(), static_cast<uint64_t>(places - i));
+    }
+    std::set<uint32_t> keys;
+    for (const auto& node : (*state)->nodes()) keys.insert(node.key());
+    EXPECT_EQ(keys.size(), static_cast<size_t>(places - 1));
+  }
 }
 
 }  // namespace
