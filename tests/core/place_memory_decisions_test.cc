@@ -1,52 +1,25 @@
 // The kBestPlace recognition rule, topological links and the shift-tolerant
 // ρ of core/place_memory.h, on hand-made 12-value place views (4 columns of
-// 3) whose correlations the tests compute themselves. The SVMs get γ = 1000,
-// so a query frame that is not a learned frame gets no vote (η = 0) and every
-// score g is exactly the correlation of the means.
-#include <cmath>
+// 3, tests/support/hand_made_places.h) whose correlations the tests compute
+// themselves. The SVMs get γ = 1000, so a query frame that is not a learned
+// frame gets no vote (η = 0) and every score g is exactly the correlation of
+// the means.
 #include <string>
 #include <vector>
 
 #include "core/place_memory.h"
-#include "core/shifted_correlation.h"
 #include "gtest/gtest.h"
+#include "tests/support/hand_made_places.h"
 
 namespace topos {
 namespace {
 
-constexpr int kDim = 12;
-
-// Low mutual correlations (|ρ| < 0.25 between k = 0, 1, 2).
-std::vector<float> Pattern(int k) {
-  std::vector<float> v(kDim);
-  for (int i = 0; i < kDim; ++i) v[i] = 2.0f + std::sin(i * (k + 1) * 0.9f + k * 1.3f);
-  return v;
-}
-
-std::vector<float> Mix(const std::vector<float>& a, const std::vector<float>& b, float alpha) {
-  std::vector<float> q(kDim);
-  for (int i = 0; i < kDim; ++i) q[i] = b[i] + alpha * (a[i] - b[i]);
-  return q;
-}
-
-double Rho(const std::vector<float>& a, const std::vector<float>& b) {
-  return ShiftedCorrelation(a, b, kDim, 0);
-}
-
-// Three frames of one view, one subplace.
-DetectedPlace Place(const std::vector<float>& view, uint64_t first_id) {
-  DetectedPlace p;
-  Subplace s;
-  for (int f = 0; f < 3; ++f) {
-    p.frame_ids.push_back(first_id + f);
-    p.descriptors.push_back(view);
-    s.members.push_back(f);
-  }
-  p.mean = view;
-  s.mean = view;
-  p.subplaces.push_back(s);
-  return p;
-}
+constexpr int kDim = testing::kViewLength;
+using testing::Mix;
+using testing::Pattern;
+using testing::Place;
+using testing::Rho;
+using testing::ThreePlaces;
 
 PlaceMemoryOptions BestPlaceOptions() {
   PlaceMemoryOptions o;
@@ -57,15 +30,6 @@ PlaceMemoryOptions BestPlaceOptions() {
   o.sequence_margin = 0.1;
   o.svm.gamma = 1000.0;
   return o;
-}
-
-// P (id 1), A (id 2), B (id 3, learned right after P, so linked with it).
-PlaceMemory ThreePlaces(const PlaceMemoryOptions& options) {
-  PlaceMemory m = *PlaceMemory::Create(options);
-  EXPECT_TRUE(m.Learn(Place(Pattern(0), 100), "r").ok());
-  EXPECT_TRUE(m.Learn(Place(Pattern(1), 200), "r").ok());
-  EXPECT_TRUE(m.Learn(Place(Pattern(2), 300), "r", {.previous_place_id = 1}).ok());
-  return m;
 }
 
 TEST(BestPlaceTest, AClearWinnerIsRecognised) {

@@ -1,9 +1,9 @@
 // kBestPlace's path rule (core/place_memory.h): a best place that continues
 // the path the previous place's best started is recognised above
 // path_threshold instead of τ_r. Same hand-made 12-value views as
-// place_memory_decisions_test.cc: with γ = 1000 no query frame gets an SVM
-// vote, so every g is exactly the correlation of the means.
-#include <cmath>
+// place_memory_decisions_test.cc (tests/support/hand_made_places.h): with
+// γ = 1000 no query frame gets an SVM vote, so every g is exactly the
+// correlation of the means.
 #include <limits>
 #include <string>
 #include <vector>
@@ -11,41 +11,17 @@
 #include "core/place_memory.h"
 #include "core/shifted_correlation.h"
 #include "gtest/gtest.h"
+#include "tests/support/hand_made_places.h"
 
 namespace topos {
 namespace {
 
-constexpr int kDim = 12;
-
-std::vector<float> Pattern(int k) {
-  std::vector<float> v(kDim);
-  for (int i = 0; i < kDim; ++i) v[i] = 2.0f + std::sin(i * (k + 1) * 0.9f + k * 1.3f);
-  return v;
-}
-
-std::vector<float> Mix(const std::vector<float>& a, const std::vector<float>& b, float alpha) {
-  std::vector<float> q(kDim);
-  for (int i = 0; i < kDim; ++i) q[i] = b[i] + alpha * (a[i] - b[i]);
-  return q;
-}
-
-double Rho(const std::vector<float>& a, const std::vector<float>& b) {
-  return ShiftedCorrelation(a, b, kDim, 0);
-}
-
-DetectedPlace Place(const std::vector<float>& view, uint64_t first_id) {
-  DetectedPlace p;
-  Subplace s;
-  for (int f = 0; f < 3; ++f) {
-    p.frame_ids.push_back(first_id + f);
-    p.descriptors.push_back(view);
-    s.members.push_back(f);
-  }
-  p.mean = view;
-  s.mean = view;
-  p.subplaces.push_back(s);
-  return p;
-}
+constexpr int kDim = testing::kViewLength;
+using testing::Mix;
+using testing::Pattern;
+using testing::Place;
+using testing::Rho;
+using testing::ThreePlaces;
 
 // τ_r above every score of the queries below; the path rule off.
 PlaceMemoryOptions Options() {
@@ -63,15 +39,6 @@ PlaceMemoryOptions PathOptions() {
   PlaceMemoryOptions o = Options();
   o.path_threshold = 0.5;
   return o;
-}
-
-// P (id 1), A (id 2), B (id 3, learned right after P: P - B).
-PlaceMemory ThreePlaces(const PlaceMemoryOptions& options) {
-  PlaceMemory m = *PlaceMemory::Create(options);
-  EXPECT_TRUE(m.Learn(Place(Pattern(0), 100), "r").ok());
-  EXPECT_TRUE(m.Learn(Place(Pattern(1), 200), "r").ok());
-  EXPECT_TRUE(m.Learn(Place(Pattern(2), 300), "r", {.previous_place_id = 1}).ok());
-  return m;
 }
 
 // 80 % B, 20 % A: B best by a clear margin, below τ_r, above path_threshold.
