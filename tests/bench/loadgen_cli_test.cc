@@ -1,23 +1,17 @@
 // The topos-loadgen executable: CLI11 parsing (--help lists every flag, a
 // bad value is exit code 2 with a message naming the flag) and a run against
 // a topos-server with TLS and a credentials file, as a secured fleet server
-// is (tests/support/test_pki.h makes the throw-away CA).
+// is (tests/support/secured_server.h makes the CA, certificates and server).
 #include <unistd.h>
 
-#include <filesystem>
-#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
-#include "server/credentials.h"
 #include "tests/client/cli_runner.h"
-#include "tests/scripting/server_process.h"
-#include "tests/support/test_data.h"
-#include "tests/support/test_pki.h"
+#include "tests/support/secured_server.h"
 
 namespace topos::testing {
 namespace {
@@ -84,36 +78,15 @@ TEST_F(LoadgenCliTest, BadValuesAreUsageErrorsNamingTheFlag) {
 }
 
 // TLS with the test CA and a credentials file with an admin (who may create
-// the run's maps and navigate them) and a reader (who may not).
-class LoadgenSecurityTest : public LoadgenCliTest {
+// the run's maps and navigate them) and a reader (who may not):
+// tests/support/secured_server.h.
+class LoadgenSecurityTest : public SecuredServerTest {
  protected:
   void SetUp() override {
-    LoadgenCliTest::SetUp();
-    if (IsSkipped()) return;
-    absl::StatusOr<TestPki> pki = TestPki::Create(scratch_.path());
-    if (absl::IsFailedPrecondition(pki.status())) GTEST_SKIP() << pki.status();
-    ASSERT_TRUE(pki.ok()) << pki.status();
-    pki_ = std::make_unique<TestPki>(*std::move(pki));
-    absl::StatusOr<IssuedCertificate> server_cert = pki_->Issue("server", LocalhostServer());
-    ASSERT_TRUE(server_cert.ok()) << server_cert.status();
-    admin_ = *server::MakeToken("admin");
-    reader_ = *server::MakeToken("reader");
-    const std::string credentials = (scratch_.path() / "credentials.textproto").string();
-    std::ofstream(credentials) << PrincipalText("admin", admin_,
-                                                R"(grant { maps: "*" role: ROLE_ADMIN })")
-                               << PrincipalText("reader", reader_,
-                                                R"(grant { maps: "*" role: ROLE_READ })");
-    admin_file_ = (scratch_.path() / "admin.token").string();
-    std::ofstream(admin_file_) << admin_.token << "\n";
-    reader_file_ = (scratch_.path() / "reader.token").string();
-    std::ofstream(reader_file_) << reader_.token << "\n";
-    auto server = ServerProcess::Start(
-        ServerBinaryPath(), (scratch_.path() / "db").string(),
-        {"--worker-threads", "2", "--tls-cert", server_cert->cert_file.string(), "--tls-key",
-         server_cert->key_file.string(), "--credentials-file", credentials});
-    if (absl::IsNotFound(server.status())) GTEST_SKIP() << "topos-server is not built";
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = std::move(*server);
+    if (::access(LoadgenPath().c_str(), X_OK) != 0) {
+      GTEST_SKIP() << LoadgenPath() << " is not built; build the topos-loadgen target";
+    }
+    SecuredServerTest::SetUp();
   }
 
   // A small bounded run over TLS to the server by the name its certificate
@@ -121,7 +94,7 @@ class LoadgenSecurityTest : public LoadgenCliTest {
   std::vector<std::string> Run(std::vector<std::string> extra) const {
     std::vector<std::string> args = {LoadgenPath(),
                                      "--server",
-                                     "localhost:" + std::to_string(server_->port()),
+                                     LocalhostTarget(),
                                      "--server-pid",
                                      std::to_string(server_->pid()),
                                      "--streams",
@@ -139,14 +112,6 @@ class LoadgenSecurityTest : public LoadgenCliTest {
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
   }
-
-  ScratchDir scratch_;
-  std::unique_ptr<TestPki> pki_;
-  server::NewToken admin_;
-  server::NewToken reader_;
-  std::string admin_file_;
-  std::string reader_file_;
-  std::unique_ptr<ServerProcess> server_;
 };
 
 TEST_F(LoadgenSecurityTest, TlsAndTokenFileRunEveryFrame) {

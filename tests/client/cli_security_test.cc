@@ -1,21 +1,19 @@
 // topos-client against a secured topos-server process: TLS with a throw-away
-// CA (tests/support/test_pki.h) and a credentials file with three principals.
-// Checks that --tls-ca, --token-file, $TOPOS_TOKEN and --tls-cert/--tls-key
-// reach every kind of call (unary, Navigate, WatchMap, ExportMap), and that
-// each refusal is the exit code and message a script can act on.
+// CA and a credentials file with three principals (tests/support/
+// secured_server.h). Checks that --tls-ca, --token-file, $TOPOS_TOKEN and
+// --tls-cert/--tls-key reach every kind of call (unary, Navigate, WatchMap,
+// ExportMap), and that each refusal is the exit code and message a script
+// can act on.
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
-#include "server/credentials.h"
 #include "tests/client/cli_fixture.h"
 #include "tests/client/cli_runner.h"
-#include "tests/scripting/server_process.h"
+#include "tests/support/secured_server.h"
 #include "tests/support/test_data.h"
 #include "tests/support/test_pki.h"
 
@@ -25,77 +23,15 @@ namespace {
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-class CliSecurityTest : public ::testing::Test {
+class CliSecurityTest : public SecuredServerTest {
  protected:
-  void SetUp() override {
-    absl::StatusOr<TestPki> pki = TestPki::Create(scratch_.path());
-    if (absl::IsFailedPrecondition(pki.status())) GTEST_SKIP() << pki.status();
-    ASSERT_TRUE(pki.ok()) << pki.status();
-    pki_ = std::make_unique<TestPki>(*std::move(pki));
-    absl::StatusOr<IssuedCertificate> server_cert = pki_->Issue("server", LocalhostServer());
-    ASSERT_TRUE(server_cert.ok()) << server_cert.status();
-    CertificateRequest robot_request;
-    robot_request.subject = "/O=Fleet/CN=robot-7";
-    absl::StatusOr<IssuedCertificate> robot_cert = pki_->Issue("robot", robot_request);
-    ASSERT_TRUE(robot_cert.ok()) << robot_cert.status();
-    robot_cert_ = *robot_cert;
-
-    admin_ = *server::MakeToken("admin");
-    reader_ = *server::MakeToken("reader");
-    server_cert_ = *server_cert;
-    credentials_ = (scratch_.path() / "credentials.textproto").string();
-    std::ofstream(credentials_)
-        << PrincipalText("admin", admin_, R"(grant { maps: "*" role: ROLE_ADMIN })")
-        << PrincipalText("reader", reader_, R"(grant { maps: "*" role: ROLE_READ })")
-        << R"(principal { name: "robot-7" certificate_subject: "CN=robot-7,O=Fleet" )"
-        << R"(grant { maps: "*" role: ROLE_NAVIGATE } })"
-        << "\n";
-    admin_file_ = WriteToken("admin.token", admin_.token);
-    reader_file_ = WriteToken("reader.token", reader_.token);
-
-    StartServer(/*mutual=*/false);
-  }
-
-  // TLS with the test CA's server certificate and the credentials file;
-  // `mutual`: every client must present a certificate the CA signed.
-  void StartServer(bool mutual) {
-    server_.reset();
-    std::vector<std::string> flags = {"--worker-threads",   "2",
-                                      "--tls-cert",         server_cert_.cert_file.string(),
-                                      "--tls-key",          server_cert_.key_file.string(),
-                                      "--credentials-file", credentials_};
-    if (mutual) flags.insert(flags.end(), {"--tls-client-ca", pki_->ca().cert_file.string()});
-    auto server = ServerProcess::Start(
-        ServerBinaryPath(), (scratch_.path() / (mutual ? "db-mtls" : "db")).string(), flags);
-    if (absl::IsNotFound(server.status())) GTEST_SKIP() << "topos-server is not built";
-    ASSERT_TRUE(server.ok()) << server.status();
-    server_ = std::move(*server);
-  }
-
-  std::string WriteToken(const std::string& name, const std::string& token) {
-    const std::string path = (scratch_.path() / name).string();
-    std::ofstream(path) << token << "\n";
-    return path;
-  }
-
   // The server's address by name (its certificate names localhost), over
   // TLS trusting the test CA, then `args`.
   std::vector<std::string> Tls(std::vector<std::string> args) const {
-    args.insert(args.begin(), {"--server", "localhost:" + std::to_string(server_->port()),
-                               "--tls-ca", pki_->ca().cert_file.string()});
+    args.insert(args.begin(),
+                {"--server", LocalhostTarget(), "--tls-ca", pki_->ca().cert_file.string()});
     return args;
   }
-
-  ScratchDir scratch_;
-  std::unique_ptr<TestPki> pki_;
-  IssuedCertificate server_cert_;
-  IssuedCertificate robot_cert_;
-  std::string credentials_;
-  server::NewToken admin_;
-  server::NewToken reader_;
-  std::string admin_file_;
-  std::string reader_file_;
-  std::unique_ptr<ServerProcess> server_;
 };
 
 TEST_F(CliSecurityTest, TokenFileOverTlsCreatesListsAndExports) {
@@ -111,9 +47,9 @@ TEST_F(CliSecurityTest, TokenFileOverTlsCreatesListsAndExports) {
 }
 
 TEST_F(CliSecurityTest, TokenFromTheEnvironment) {
-  CliResult list = RunProgram({"/usr/bin/env", "TOPOS_TOKEN=" + reader_.token, ClientBinaryPath(),
-                               "--server", "localhost:" + std::to_string(server_->port()),
-                               "--tls-ca", pki_->ca().cert_file.string(), "maps", "list"});
+  CliResult list =
+      RunProgram({"/usr/bin/env", "TOPOS_TOKEN=" + reader_.token, ClientBinaryPath(), "--server",
+                  LocalhostTarget(), "--tls-ca", pki_->ca().cert_file.string(), "maps", "list"});
   EXPECT_EQ(list.exit_code, 0) << list.err;
 }
 
@@ -131,7 +67,7 @@ TEST_F(CliSecurityTest, RefusalsAreCredentialExitCodesAndNeverQuoteTheToken) {
 }
 
 TEST_F(CliSecurityTest, PlaintextOrAnUntrustedCaDoesNotConnect) {
-  const std::string target = "localhost:" + std::to_string(server_->port());
+  const std::string target = LocalhostTarget();
   CliResult plaintext = RunCli(
       {"--server", target, "--connect-timeout", "1", "--token-file", admin_file_, "maps", "list"});
   EXPECT_EQ(plaintext.exit_code, 3) << plaintext.err;
