@@ -1,6 +1,8 @@
 # deploy/: topos-health-probe, the gRPC health probe the container image's
-# HEALTHCHECK runs. Its stubs come from Debian's grpc-proto
-# (grpc/health/v1/health.proto).
+# HEALTHCHECK runs. It reaches the server as every client does, through the
+# client library's channel (client/channel_security.h: TLS, client
+# certificate, token) and the library's grpc.health.v1 stubs
+# (client/CMakeLists.txt). topos_health_proto: the same stubs for tests/.
 if(NOT TARGET topos_grpc)
   return()
 endif()
@@ -26,5 +28,7 @@ target_link_libraries(topos_health_proto PUBLIC gRPC::grpc++ protobuf::libprotob
 target_include_directories(topos_health_proto SYSTEM PUBLIC ${_health_out})
 target_compile_options(topos_health_proto PRIVATE -Wno-error)
 
-add_executable(topos-health-probe health_probe_main.cc)
-target_link_libraries(topos-health-probe PRIVATE topos_health_proto CLI11::CLI11)
+if(TARGET topos_client)
+  add_executable(topos-health-probe health_probe_main.cc)
+  target_link_libraries(topos-health-probe PRIVATE topos_client CLI11::CLI11)
+endif()
