@@ -15,7 +15,8 @@ MapRuntime::MapRuntime(std::string map_id, storage::MapStore* store)
       name_(MapName(map_id_)),
       store_(store),
       watchers_(std::make_unique<MapWatchers>()),
-      sessions_(std::make_unique<SessionAttachments>(map_id_)) {}
+      sessions_(std::make_unique<SessionAttachments>(map_id_)),
+      parked_thumbnails_(std::make_unique<ParkedThumbnails>()) {}
 
 absl::StatusOr<std::unique_ptr<MapRuntime>> MapRuntime::Load(const std::string& map_id,
                                                              storage::MapStore* store,

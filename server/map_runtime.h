@@ -6,6 +6,8 @@
 //   watchers()  its WatchMap clients (server/map_watchers.h)
 //   sessions()  which of its sessions are attached to a stream
 //               (server/session_attachments.h)
+//   parked_thumbnails()  thumbnail candidates of sessions waiting for a
+//               resume (server/parked_thumbnails.h)
 //
 // and the reads that need no memory: stored sessions and a whole-map export,
 // straight from the store.
@@ -31,6 +33,7 @@
 #include "server/map_watchers.h"
 #include "server/map_writer.h"
 #include "server/metrics.h"
+#include "server/parked_thumbnails.h"
 #include "server/session_attachments.h"
 #include "storage/map_store.h"
 #include "topos/v1/detector_state.pb.h"
@@ -58,6 +61,7 @@ class MapRuntime {
   MapWriter& writer() const { return *writer_; }
   MapWatchers& watchers() const { return *watchers_; }
   SessionAttachments& sessions() const { return *sessions_; }
+  ParkedThumbnails& parked_thumbnails() const { return *parked_thumbnails_; }
 
   // The stored session `session_id`, if any.
   absl::StatusOr<std::optional<topos::v1::SessionRecord>> LoadSession(
@@ -86,6 +90,7 @@ class MapRuntime {
   std::unique_ptr<MapWriter> writer_;
   std::unique_ptr<MapWatchers> watchers_;
   std::unique_ptr<SessionAttachments> sessions_;
+  std::unique_ptr<ParkedThumbnails> parked_thumbnails_;
 };
 
 }  // namespace topos::server

@@ -73,6 +73,7 @@ absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Open(
   topos::v1::SessionRecord record;
   std::optional<PlaceDetector> detector;
   std::optional<SessionFrames> frames;
+  std::optional<ThumbnailCandidates> thumbnails;
   const bool resumed = !open.resume_token().empty();
   if (!resumed) {
     record.set_session_id(RandomHex(8));
@@ -118,13 +119,16 @@ absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Open(
     }
     detector.emplace(*std::move(restored));
     record = *std::move(stored);
+    // Parked by the stream before this one before it detached.
+    thumbnails = runtime->parked_thumbnails().Take(session_id);
+    if (thumbnails.has_value()) thumbnails->DropAfter(record.last_processed_sequence_number());
     std::move(detach_on_error).Cancel();
   }
   if (!resumed) TOPOS_RETURN_IF_ERROR(runtime->sessions().Attach(record.session_id()));
   // From here the session is attached; the destructor detaches it.
-  std::unique_ptr<RobotSession> session(new RobotSession(std::move(runtime), std::move(record),
-                                                         *std::move(detector), *std::move(frames),
-                                                         resumed, options, metrics));
+  std::unique_ptr<RobotSession> session(new RobotSession(
+      std::move(runtime), std::move(record), *std::move(detector), *std::move(frames),
+      std::move(thumbnails).value_or(ThumbnailCandidates()), resumed, options, metrics));
   // Durable before the SessionOpened event (and its token) can be sent: a
   // crash right after the client got the token must not leave a token the
   // server does not know.
@@ -133,17 +137,26 @@ absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Open(
 }
 
 RobotSession::RobotSession(std::shared_ptr<MapRuntime> runtime, topos::v1::SessionRecord record,
-                           PlaceDetector detector, SessionFrames frames, bool resumed,
+                           PlaceDetector detector, SessionFrames frames,
+                           ThumbnailCandidates thumbnails, bool resumed,
                            const SessionOptions& options, ServerMetrics* metrics)
     : runtime_(std::move(runtime)),
       record_(std::move(record)),
       detector_(std::move(detector)),
       frames_(std::move(frames)),
+      thumbnails_(std::move(thumbnails)),
       resumed_(resumed),
       options_(options),
       metrics_(metrics) {}
 
-RobotSession::~RobotSession() { runtime_->sessions().Detach(record_.session_id()); }
+RobotSession::~RobotSession() {
+  // An open place kept for a resume keeps its candidates too: parked before
+  // the detach, so the resume that can attach next finds them.
+  if (has_unfinished_run()) {
+    runtime_->parked_thumbnails().Park(record_.session_id(), std::move(thumbnails_));
+  }
+  runtime_->sessions().Detach(record_.session_id());
+}
 
 topos::v1::NavigateEvent RobotSession::NewEvent() const {
   return server::NewEvent(runtime_->map_id(), record_.robot_id());

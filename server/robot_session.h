@@ -99,8 +99,8 @@ class RobotSession {
 
  private:
   RobotSession(std::shared_ptr<MapRuntime> runtime, topos::v1::SessionRecord record,
-               PlaceDetector detector, SessionFrames frames, bool resumed,
-               const SessionOptions& options, ServerMetrics* metrics);
+               PlaceDetector detector, SessionFrames frames, ThumbnailCandidates thumbnails,
+               bool resumed, const SessionOptions& options, ServerMetrics* metrics);
 
   // The thumbnail of `place` from the kept candidate frames, if any is a
   // member (server/thumbnail_candidates.h).
@@ -126,7 +126,8 @@ class RobotSession {
   topos::v1::SessionRecord record_;
   PlaceDetector detector_;
   SessionFrames frames_;
-  // Encoded frames of the open place its thumbnail may be made from.
+  // Encoded frames of the open place its thumbnail may be made from; parked
+  // in the map for the resume when the session leaves its stream.
   ThumbnailCandidates thumbnails_;
   const bool resumed_;
   const SessionOptions options_;

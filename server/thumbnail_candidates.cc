@@ -48,4 +48,17 @@ void ThumbnailCandidates::DropThrough(uint64_t sequence_number) {
   stride_ = 1;
 }
 
+void ThumbnailCandidates::DropAfter(uint64_t sequence_number) {
+  kept_.erase(
+      std::remove_if(kept_.begin(), kept_.end(),
+                     [&](const Candidate& c) { return c.sequence_number > sequence_number; }),
+      kept_.end());
+}
+
+int64_t ThumbnailCandidates::bytes() const {
+  int64_t total = 0;
+  for (const Candidate& c : kept_) total += static_cast<int64_t>(c.encoded.size());
+  return total;
+}
+
 }  // namespace topos::server

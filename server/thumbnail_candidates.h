@@ -12,8 +12,11 @@
 // nearest the place's mean (its most typical view); DropThrough then
 // forgets the place's frames and restarts the sample.
 //
-// Not kept across a reconnect or restart: a resumed session's place is
-// shown by the frames that came after the resume (or has no thumbnail).
+// Across a reconnect the candidates wait for the resume in the map's
+// ParkedThumbnails (server/parked_thumbnails.h); the resumed session drops
+// those above its stored position (DropAfter: the client sends them again).
+// Not kept across a restart: a place open at a crash is shown by the frames
+// that came after the resume (or has no thumbnail).
 //
 // Not thread-safe: one session's task at a time.
 #ifndef TOPOS_SERVER_THUMBNAIL_CANDIDATES_H_
@@ -48,7 +51,13 @@ class ThumbnailCandidates {
   // sample (the frames after it belong to the next place).
   void DropThrough(uint64_t sequence_number);
 
+  // Forgets the kept frames numbered above `sequence_number` (a resumed
+  // session's frames that were never stored, which the client resends).
+  void DropAfter(uint64_t sequence_number);
+
   int size() const { return static_cast<int>(kept_.size()); }
+  // The encoded bytes held.
+  int64_t bytes() const;
 
  private:
   std::vector<Candidate> kept_;

@@ -2,11 +2,15 @@
 // the sample of candidate frames a session keeps (thumbnail_candidates.h),
 // and, over real loopback gRPC and a real RocksDB, the thumbnail a place
 // learned from JPEG frames carries in GetPlace/ListPlaces' full view only —
-// across a restart and an export/import — and that a place learned from
+// across a restart and an export/import, and for a place open across a
+// cancel and resume (parked_thumbnails.h) — and that a place learned from
 // descriptors has none.
 #include "core/place_thumbnail.h"
 
+#include <chrono>
+#include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +19,7 @@
 #include "gtest/gtest.h"
 #include "opencv2/core.hpp"
 #include "opencv2/imgcodecs.hpp"
+#include "server/parked_thumbnails.h"
 #include "server/thumbnail_candidates.h"
 #include "server/topos_server.h"
 #include "tests/server/navigate_test_util.h"
@@ -23,6 +28,7 @@
 namespace topos::testing {
 namespace {
 
+using server::ParkedThumbnails;
 using server::ThumbnailCandidates;
 
 std::string Encode(const cv::Mat& image, const std::string& ext) {
@@ -138,6 +144,52 @@ TEST(ThumbnailCandidatesTest, KeepsABoundedEvenSampleAndChoosesTheTypicalMember)
   EXPECT_EQ(chosen->sequence_number, 102u);
 }
 
+TEST(ThumbnailCandidatesTest, DropAfterForgetsTheFramesAboveTheStoredPosition) {
+  ThumbnailCandidates candidates;
+  for (uint64_t i = 1; i <= 6; ++i) candidates.Offer(i, "frame " + std::to_string(i));
+  EXPECT_EQ(candidates.bytes(), 6 * 7);
+  candidates.DropAfter(4);
+  EXPECT_EQ(candidates.size(), 4);
+  // The client resends 5 and 6: offered again, in order.
+  for (uint64_t i = 5; i <= 6; ++i) candidates.Offer(i, "frame " + std::to_string(i));
+  const ThumbnailCandidates::Candidate* chosen = candidates.Choose(Place(1, 6, 6.0f));
+  ASSERT_NE(chosen, nullptr);
+  EXPECT_EQ(chosen->sequence_number, 6u);
+}
+
+TEST(ParkedThumbnailsTest, ATakeGetsWhatTheSessionParkedOnce) {
+  ParkedThumbnails parked(/*max_bytes=*/100);
+  ThumbnailCandidates a;
+  a.Offer(1, std::string(30, 'a'));
+  parked.Park("s1", std::move(a));
+  parked.Park("s2", ThumbnailCandidates());  // nothing to keep
+  EXPECT_EQ(parked.sessions(), 1);
+  EXPECT_FALSE(parked.Take("s2").has_value());
+  std::optional<ThumbnailCandidates> taken = parked.Take("s1");
+  ASSERT_TRUE(taken.has_value());
+  EXPECT_EQ(taken->size(), 1);
+  EXPECT_FALSE(parked.Take("s1").has_value());
+  EXPECT_EQ(parked.bytes(), 0);
+}
+
+TEST(ParkedThumbnailsTest, TheBoundDropsTheOldestSessionFirst) {
+  ParkedThumbnails parked(/*max_bytes=*/100);
+  for (const char* session : {"s1", "s2", "s3"}) {
+    ThumbnailCandidates c;
+    c.Offer(1, std::string(40, 'x'));
+    parked.Park(session, std::move(c));
+  }
+  EXPECT_EQ(parked.sessions(), 2);
+  EXPECT_EQ(parked.bytes(), 80);
+  EXPECT_FALSE(parked.Take("s1").has_value());
+  EXPECT_TRUE(parked.Take("s3").has_value());
+  ThumbnailCandidates too_big;
+  too_big.Offer(1, std::string(101, 'x'));
+  parked.Park("s4", std::move(too_big));
+  EXPECT_FALSE(parked.Take("s4").has_value());
+  EXPECT_TRUE(parked.Take("s2").has_value());
+}
+
 // A server in a scratch directory that can be restarted on the same data.
 class PlaceThumbnailServerTest : public ::testing::Test {
  protected:
@@ -189,6 +241,7 @@ class PlaceThumbnailServerTest : public ::testing::Test {
     for (const topos::v1::Place& place : List(map, topos::v1::PLACE_VIEW_FULL)) {
       const std::string& jpeg = place.thumbnail_jpeg();
       EXPECT_FALSE(jpeg.empty()) << place.name();
+      if (jpeg.empty()) continue;
       EXPECT_LE(jpeg.size(), static_cast<size_t>(kThumbnailMaxBytes)) << place.name();
       const cv::Mat image = Decode(jpeg);
       EXPECT_FALSE(image.empty()) << place.name();
@@ -246,6 +299,70 @@ TEST_F(PlaceThumbnailServerTest, FullViewHasOneBoundedJpegPerPlaceThatSurvivesRe
   });
   ASSERT_TRUE(imported.ok()) << imported.status();
   EXPECT_EQ(ExpectThumbnails("copy"), thumbnails);
+}
+
+// A place open when the robot's stream is cancelled gets the thumbnail it
+// would have had without the cancel: the cut is the place's last frame, so
+// after the resume none of its frames is sent again, and only the parked
+// candidates can show it.
+TEST_F(PlaceThumbnailServerTest, APlaceOpenAcrossACancelAndResumeKeepsItsThumbnail) {
+  const std::vector<topos::v1::Frame> frames = SiteFrames();
+  CreateTestMap(stub_.get(), "whole");
+  SessionResult whole = RunSession(stub_.get(), OpenFor("maps/whole", "robot"), frames);
+  ASSERT_TRUE(whole.status.ok()) << whole.status.error_message();
+  const std::vector<std::string> expected = ExpectThumbnails("whole");
+  ASSERT_GE(expected.size(), 2u);
+  uint64_t cut = 0;  // the first place's last frame
+  for (const topos::v1::NavigateEvent& e : whole.events) {
+    if (e.has_place_detected()) {
+      cut = e.place_detected().last_sequence_number();
+      break;
+    }
+  }
+  ASSERT_GT(cut, 0u);
+  ASSERT_LT(cut, frames.size());
+
+  CreateTestMap(stub_.get(), "split");
+  std::string token;
+  {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+    auto stream = stub_->Navigate(&context);
+    topos::v1::NavigateRequest open;
+    *open.mutable_open() = OpenFor("maps/split", "robot");
+    bool written = stream->Write(open);
+    for (uint64_t i = 0; written && i < cut; ++i) {
+      topos::v1::NavigateRequest request;
+      *request.mutable_frame() = frames[i];
+      written = stream->Write(request);
+    }
+    // Every frame up to the cut processed, and the place still open.
+    bool closed_early = false;
+    topos::v1::NavigateEvent event;
+    while (written && stream->Read(&event)) {
+      closed_early = event.has_place_detected();
+      if (closed_early) break;
+      if (event.has_session_opened()) token = event.session_opened().resume_token();
+      if (event.has_frame_result() && event.frame_result().sequence_number() == cut) break;
+    }
+    context.TryCancel();
+    EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::CANCELLED);
+    ASSERT_TRUE(written);
+    ASSERT_FALSE(closed_early) << "the place closed before the cut";
+  }
+  ASSERT_FALSE(token.empty());
+  topos::v1::OpenSession resume = OpenFor("maps/split", "robot");
+  resume.set_resume_token(token);
+  const std::vector<topos::v1::Frame> rest(frames.begin() + static_cast<std::ptrdiff_t>(cut),
+                                           frames.end());
+  SessionResult resumed =
+      RunSessionRetryingAborted(stub_.get(), resume, rest, std::chrono::seconds(30));
+  ASSERT_TRUE(resumed.status.ok()) << resumed.status.error_message();
+  ASSERT_FALSE(resumed.events.empty());
+  ASSERT_TRUE(resumed.events[0].has_session_opened());
+  EXPECT_EQ(resumed.events[0].session_opened().last_processed_sequence_number(), cut);
+  // The same places, each with the same thumbnail as without the cancel.
+  EXPECT_EQ(ExpectThumbnails("split"), expected);
 }
 
 TEST_F(PlaceThumbnailServerTest, PlacesLearnedFromDescriptorsHaveNone) {
