@@ -10,7 +10,7 @@ export CCACHE_BASEDIR := $(CURDIR)
 export CCACHE_NOHASHDIR := 1
 
 .PHONY: all deps configure build test demo bench format clean check-image stress thread-safety \
-	fuzz fuzz-build fuzz-smoke asan tsan
+	fuzz fuzz-build fuzz-smoke asan tsan soak
 
 all: build
 
@@ -94,6 +94,22 @@ STRESS_SEED ?= 1
 stress: build
 	@$(BUILD_DIR)/bin/topos-crashloop --server $(BUILD_DIR)/bin/topos-server \
 	  --kills $(STRESS_KILLS) --seed $(STRESS_SEED)
+
+# The soak of RELIABILITY.md §13.10: one topos-server process under paced
+# robots, stalled readers and idle robots that reconnect, for SOAK_SECONDS,
+# with its RSS sampled from /proc. Exit 1 when, after the warm-up, the peak
+# RSS of the run's last third exceeds the first third's by more than
+# SOAK_MAX_GROWTH_MIB, or anything failed.
+SOAK_SECONDS ?= 1200
+SOAK_WARMUP ?= 180
+SOAK_MAX_GROWTH_MIB ?= 16
+SOAK_DIR ?= $(BUILD_DIR)/soak-data
+soak: configure
+	@cmake --build $(BUILD_DIR) -j$(JOBS) --target topos-server topos-soak
+	@rm -rf $(SOAK_DIR)
+	@$(BUILD_DIR)/bin/topos-soak --spawn-server $(BUILD_DIR)/bin/topos-server \
+	  --data-dir $(SOAK_DIR) --seconds $(SOAK_SECONDS) --warmup $(SOAK_WARMUP) \
+	  --max-growth-mib $(SOAK_MAX_GROWTH_MIB)
 
 format:
 	@find core storage server client bench tests -name '*.h' -o -name '*.cc' | xargs clang-format -i
