@@ -10,6 +10,7 @@
 // per round and "cut N of ROUNDS"; exit 0 when N is 0, 1 otherwise.
 import grpc from '@grpc/grpc-js';
 import loader from '@grpc/proto-loader';
+import { walk } from './synthetic_walk.mjs';
 
 const [target, protoDir, roundsArg] = process.argv.slice(2);
 const rounds = Number(roundsArg || 10);
@@ -19,38 +20,7 @@ const def = loader.loadSync('topos/v1/topos_service.proto', {
 const topos = grpc.loadPackageDefinition(def).topos.v1;
 const client = new topos.Topos(target, grpc.credentials.createInsecure());
 const CUT = 36;
-// The map defaults' descriptor length (core/frame_features.h).
-const LENGTH = 1356;
 
-// Synthetic descriptors as in bench/lib/synthetic_descriptors.cc: a place is a
-// smooth pattern plus small noise; a transition frame is wild noise.
-function lcg(seed) {
-  let s = seed >>> 0;
-  return () => { s = (s * 1664525 + 1013904223) >>> 0; return s / 4294967296; };
-}
-function descriptor(place, frame, fingerprint) {
-  const random = lcg(place * 7919 + frame * 104729 + 17);
-  const values = [];
-  for (let i = 0; i < LENGTH; ++i) {
-    values.push(place < 0 ? 0.2 + 7.8 * random()
-                          : 2 + 1.5 * (1 + Math.sin(0.37 * i * (place + 1) + place)) + (random() - 0.5) * 0.04);
-  }
-  return { values, config_fingerprint: fingerprint, value_mean: 0.5, value_variance: 0.05, has_hue: true };
-}
-function walk(fingerprint) {
-  const frames = [];
-  let sequence = 1;
-  let transition = 1000;
-  for (const place of [0, 1]) {
-    for (let i = 0; i < 20; ++i, ++sequence) {
-      frames.push({ sequence_number: sequence, precomputed_descriptor: descriptor(place, sequence + 1, fingerprint) });
-    }
-    for (let i = 0; i < 6; ++i, ++sequence) {
-      frames.push({ sequence_number: sequence, precomputed_descriptor: descriptor(-1, transition++, fingerprint) });
-    }
-  }
-  return frames;
-}
 const unary = (method, request) =>
   new Promise((resolve, reject) => client[method](request, (e, r) => (e ? reject(e) : resolve(r))));
 const fail = (why) => { console.log(`FAIL ${why}`); process.exit(1); };

@@ -22,6 +22,7 @@ import net from 'node:net';
 import http2 from 'node:http2';
 import grpc from '@grpc/grpc-js';
 import loader from '@grpc/proto-loader';
+import { walk } from './synthetic_walk.mjs';
 
 const [target, protoDir, roundsArg] = process.argv.slice(2);
 const rounds = Number(roundsArg || 8);
@@ -33,38 +34,8 @@ const topos = grpc.loadPackageDefinition(def).topos.v1;
 const client = new topos.Topos(target, grpc.credentials.createInsecure());
 const MAP = 'maps/http2-rst';
 const CUT = 36;
-const LENGTH = 1356;  // the map defaults' descriptor length (core/frame_features.h)
 const fail = (why) => { console.log(`FAIL ${why}`); process.exit(1); };
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-
-// The synthetic walk of grpcjs_cancel.mjs (bench/lib/synthetic_descriptors.cc).
-function lcg(seed) {
-  let s = seed >>> 0;
-  return () => { s = (s * 1664525 + 1013904223) >>> 0; return s / 4294967296; };
-}
-function descriptor(place, frame, fingerprint) {
-  const random = lcg(place * 7919 + frame * 104729 + 17);
-  const values = [];
-  for (let i = 0; i < LENGTH; ++i) {
-    values.push(place < 0 ? 0.2 + 7.8 * random()
-                          : 2 + 1.5 * (1 + Math.sin(0.37 * i * (place + 1) + place)) + (random() - 0.5) * 0.04);
-  }
-  return { values, config_fingerprint: fingerprint, value_mean: 0.5, value_variance: 0.05, has_hue: true };
-}
-function walk(fingerprint) {
-  const frames = [];
-  let sequence = 1;
-  let transition = 1000;
-  for (const place of [0, 1]) {
-    for (let i = 0; i < 20; ++i, ++sequence) {
-      frames.push({ sequence_number: sequence, precomputed_descriptor: descriptor(place, sequence + 1, fingerprint) });
-    }
-    for (let i = 0; i < 6; ++i, ++sequence) {
-      frames.push({ sequence_number: sequence, precomputed_descriptor: descriptor(-1, transition++, fingerprint) });
-    }
-  }
-  return frames;
-}
 
 // gRPC's length-prefixed messages.
 function grpcMessage(request) {
