@@ -8,7 +8,11 @@
 // resume always finds what the stream before it parked. Memory is bounded
 // per map: at most `max_bytes` of encoded frames, the oldest parked
 // session's candidates dropped first (its place then gets a thumbnail from
-// the frames after the resume, or none). Not kept across a restart.
+// the frames after the resume, or none). A parked session holds what it held
+// while attached (at most kMaxCandidates encoded frames); the bound is per
+// map, so a server's total is at most 32 MiB times its open maps, and in
+// practice the frames of the sessions that left with a place open. Not kept
+// across a restart.
 //
 // Locking: one mutex, a leaf (nothing is called while it is held).
 //
