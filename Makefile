@@ -53,6 +53,7 @@ asan: deps
 	  -DTOPOS_ASAN=ON -DTOPOS_UBSAN=ON >/dev/null
 	@cmake --build build-asan -j$(JOBS)
 	@cd build-asan && ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1 \
+	  LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/lsan.supp \
 	  UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j$(JOBS) --timeout 2700
 
 # Debian's absl is not built for TSan: scripts/tsan_absl_sync.cc, preloaded,

@@ -94,6 +94,15 @@ absl::StatusOr<std::vector<std::filesystem::path>> ListImageFolder(const std::st
 }
 
 absl::StatusOr<std::unique_ptr<FrameSource>> OpenVideo(const std::string& path_or_url) {
+  // A missing file is said so at once. Handing it to CAP_ANY would probe every
+  // backend, gphoto2's USB camera autodetection included, for a file that is
+  // not there. URLs and image-sequence patterns (img_%04d.jpg) go to OpenCV.
+  const bool url = path_or_url.find("://") != std::string::npos;
+  const bool pattern = path_or_url.find('%') != std::string::npos;
+  std::error_code error;
+  if (!url && !pattern && !std::filesystem::exists(path_or_url, error)) {
+    return absl::NotFoundError(absl::StrCat("cannot open video ", path_or_url, ": no such file"));
+  }
   auto capture = std::make_unique<cv::VideoCapture>();
   try {
     if (!capture->open(path_or_url, cv::CAP_ANY)) {

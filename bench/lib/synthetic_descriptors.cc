@@ -7,7 +7,9 @@
 namespace topos::bench {
 
 v1::Descriptor SyntheticDescriptor(int place, int frame, uint64_t fingerprint, int length) {
-  std::mt19937 rng(static_cast<uint32_t>(place * 7919 + frame * 104729 + 17));
+  // Unsigned: the seed wraps modulo 2^32 (signed overflow at place 10^5 was UB).
+  std::mt19937 rng(static_cast<uint32_t>(place) * 7919u + static_cast<uint32_t>(frame) * 104729u +
+                   17u);
   std::uniform_real_distribution<float> noise(-0.02f, 0.02f);
   std::uniform_real_distribution<float> wild(0.2f, 8.0f);
   v1::Descriptor d;

@@ -113,9 +113,21 @@ TEST(RosBridgeTest, CameraTopicsInPlaceEventsOut) {
       60))
       << "the bridges did not come up";
 
+  // Lock-step: each frame is published once the JPEG and descriptor bridges
+  // answered the one before. The bridges drop the oldest frame when the
+  // server falls behind (their documented policy), so publishing at a fixed
+  // rate would test the host's speed (a sanitizer build missed 11 and 30 of 48
+  // at 20 Hz), not the round trip.
   const auto frames = ListImages(SyntheticFolder("cloudy", 48));
-  ros::Rate rate(20);
+  int published = 0;
   for (const auto& file : frames) {
+    ASSERT_TRUE(WaitFor(
+        [&] {
+          return jpeg.Count(&v1::NavigateEvent::has_frame_result) >= published &&
+                 descriptors.Count(&v1::NavigateEvent::has_frame_result) >= published;
+        },
+        60))
+        << "no answer to frame " << published - 1;
     const cv::Mat pixels = cv::imread(file.string());
     std_msgs::Header header;
     header.stamp = ros::Time::now();
@@ -127,7 +139,7 @@ TEST(RosBridgeTest, CameraTopicsInPlaceEventsOut) {
     ASSERT_TRUE(cv::imencode(".jpg", pixels, bytes));
     message.data = bytes;
     compressed.publish(message);
-    rate.sleep();
+    ++published;
   }
   // Every JPEG frame comes back as a frame result; both bridges close places.
   EXPECT_TRUE(WaitFor([&] { return jpeg.Count(&v1::NavigateEvent::has_frame_result) >= 48; }, 60))
