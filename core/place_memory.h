@@ -405,6 +405,8 @@ class PlaceMemory {
   absl::StatusOr<topos::v1::LearnedPlaceRecord> PlaceRecord(uint64_t place_id) const;
   absl::StatusOr<topos::v1::TreeNodeRecord> NodeRecord(int key) const;
   static absl::StatusOr<PlaceMemory> FromProto(const topos::v1::MemoryState& state);
+  // FromProto one record at a time (defined below the class).
+  class Restorer;
 
  private:
   struct Query;  // a validated, preprocessed DetectedPlace
@@ -495,6 +497,40 @@ class PlaceMemory {
     std::vector<TreeNode> lefts;
   };
   Scratch scratch_;
+};
+
+// Rebuilds a memory from its records one at a time, with FromProto's checks
+// and result (FromProto is Begin, AddPlace for each place, AddNode for each
+// node, Finish), so a caller reading records from a store never holds them
+// all parsed at once: a map of 10^5 places is about 1.5 GB of records
+// (BENCHMARKS.md, "Cold start"). Errors are FromProto's INVALID_ARGUMENT
+// naming the field; a count that disagrees with next_place_id is reported by
+// AddPlace (too many) or Finish (too few). Thread-compatible.
+class PlaceMemory::Restorer {
+ public:
+  // `header`: format, options, scale and next_place_id (its places and
+  // nodes are ignored).
+  static absl::StatusOr<Restorer> Begin(const topos::v1::MemoryState& header);
+  // The next place, in leaf order (leaf_index 0, 1, ...).
+  absl::Status AddPlace(const topos::v1::LearnedPlaceRecord& record);
+  // The next tree node, in key order, after every place.
+  absl::Status AddNode(const topos::v1::TreeNodeRecord& record);
+  absl::StatusOr<PlaceMemory> Finish() &&;
+
+ private:
+  explicit Restorer(PlaceMemory memory) : memory_(std::move(memory)) {}
+
+  PlaceMemory memory_;
+  uint64_t next_place_id_ = 1;
+  // Models refer to frames of any place: checked once every place is in.
+  struct PendingModels {
+    topos::v1::OneClassSvmState place;
+    std::vector<topos::v1::OneClassSvmState> subplaces;
+  };
+  std::vector<PendingModels> place_models_;
+  std::vector<int> frame_counts_;
+  std::vector<float> anchors_;
+  std::vector<topos::v1::TreeNodeRecord> nodes_;
 };
 
 }  // namespace topos

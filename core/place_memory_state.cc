@@ -191,102 +191,161 @@ topos::v1::MemoryState PlaceMemory::ToProto() const {
 }
 
 absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState& state) {
-  if (state.format_version() != kFormatVersion) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("format_version ", state.format_version(), " is not ", kFormatVersion));
+  // The counts first, as always: Begin only knows next_place_id.
+  if (state.format_version() == kFormatVersion &&
+      OptionsFromProto(state.options()).Validate().ok()) {
+    const int n = state.places_size();
+    if (state.next_place_id() != static_cast<uint64_t>(n) + 1) {
+      return absl::InvalidArgumentError(absl::StrCat("next_place_id ", state.next_place_id(),
+                                                     " does not follow ", n, " places"));
+    }
+    if (state.nodes_size() != (n > 0 ? n - 1 : 0)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("nodes: ", state.nodes_size(), " records for ", n, " places"));
+    }
   }
-  const PlaceMemoryOptions options = OptionsFromProto(state.options());
+  TOPOS_ASSIGN_OR_RETURN(Restorer restorer, Restorer::Begin(state));
+  for (const topos::v1::LearnedPlaceRecord& r : state.places()) {
+    TOPOS_RETURN_IF_ERROR(restorer.AddPlace(r));
+  }
+  for (const topos::v1::TreeNodeRecord& r : state.nodes()) {
+    TOPOS_RETURN_IF_ERROR(restorer.AddNode(r));
+  }
+  return std::move(restorer).Finish();
+}
+
+absl::StatusOr<PlaceMemory::Restorer> PlaceMemory::Restorer::Begin(
+    const topos::v1::MemoryState& header) {
+  if (header.format_version() != kFormatVersion) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("format_version ", header.format_version(), " is not ", kFormatVersion));
+  }
+  const PlaceMemoryOptions options = OptionsFromProto(header.options());
   if (absl::Status s = options.Validate(); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("options.", s.message()));
   }
-  PlaceMemory memory(options);
-  const int n = state.places_size();
-  const int d = options.descriptor_length;
-  if (state.next_place_id() != static_cast<uint64_t>(n) + 1) {
+  if (header.next_place_id() == 0 ||
+      header.next_place_id() > static_cast<uint64_t>(std::numeric_limits<int>::max())) {
     return absl::InvalidArgumentError(
-        absl::StrCat("next_place_id ", state.next_place_id(), " does not follow ", n, " places"));
+        absl::StrCat("next_place_id ", header.next_place_id(), " is out of range"));
   }
-  if (state.nodes_size() != (n > 0 ? n - 1 : 0)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("nodes: ", state.nodes_size(), " records for ", n, " places"));
-  }
+  Restorer r{PlaceMemory(options)};
+  r.next_place_id_ = header.next_place_id();
+  const size_t n = r.next_place_id_ - 1;
   if (n > 0) {
-    if (!state.scale_frozen() || !std::isfinite(state.scale_low()) ||
-        !std::isfinite(state.scale_high()) || !(state.scale_high() > state.scale_low())) {
+    if (!header.scale_frozen() || !std::isfinite(header.scale_low()) ||
+        !std::isfinite(header.scale_high()) || !(header.scale_high() > header.scale_low())) {
       return absl::InvalidArgumentError(
           "scale_low/scale_high: not a frozen, finite, increasing pair");
     }
-    memory.scale_frozen_ = true;
-    memory.scale_low_ = state.scale_low();
-    memory.scale_high_ = state.scale_high();
+    r.memory_.scale_frozen_ = true;
+    r.memory_.scale_low_ = header.scale_low();
+    r.memory_.scale_high_ = header.scale_high();
   }
+  r.memory_.places_.reserve(n);
+  r.place_models_.reserve(n);
+  r.frame_counts_.reserve(n);
+  r.anchors_.reserve(n * options.descriptor_length);
+  r.nodes_.reserve(n > 0 ? n - 1 : 0);
+  return r;
+}
 
-  // Places first (models refer to frames of any place).
-  std::vector<int> frame_counts(n);
-  std::vector<float> anchors;
-  anchors.reserve(static_cast<size_t>(n) * d);
-  for (int i = 0; i < n; ++i) {
-    const topos::v1::LearnedPlaceRecord& r = state.places(i);
-    const std::string field = absl::StrCat("places[", i, "]");
-    if (r.leaf_index() != static_cast<uint32_t>(i) ||
-        r.place_id() != static_cast<uint64_t>(i) + 1) {
-      return absl::InvalidArgumentError(field + ": leaf_index/place_id out of sequence");
-    }
-    TOPOS_RETURN_IF_ERROR(CheckDescriptorValues(r.anchor_mean(), d, field + ".anchor_mean"));
-    if (r.frames_size() == 0) return absl::InvalidArgumentError(field + ".frames is empty");
-    frame_counts[i] = r.frames_size();
-    LearnedPlace p;
-    p.id = r.place_id();
-    p.leaf = i;
-    p.descriptors.reserve(static_cast<size_t>(r.frames_size()) * d);
-    for (int f = 0; f < r.frames_size(); ++f) {
-      TOPOS_RETURN_IF_ERROR(CheckDescriptorValues(
-          r.frames(f).values(), d, absl::StrCat(field, ".frames[", f, "].descriptor")));
-      p.frame_ids.push_back(r.frames(f).frame_id());
-      p.descriptors.insert(p.descriptors.end(), r.frames(f).values().begin(),
-                           r.frames(f).values().end());
-    }
-    if (r.subplaces_size() == 0) return absl::InvalidArgumentError(field + ".subplaces is empty");
-    for (int s = 0; s < r.subplaces_size(); ++s) {
-      const topos::v1::LearnedSubplace& sub = r.subplaces(s);
-      const std::string sub_field = absl::StrCat(field, ".subplaces[", s, "].frames");
-      if (sub.frames_size() == 0) return absl::InvalidArgumentError(sub_field + " is empty");
-      LearnedSubplace learned;
-      for (int k = 0; k < sub.frames_size(); ++k) {
-        const uint32_t f = sub.frames(k);
-        if (f >= static_cast<uint32_t>(r.frames_size()) || (k > 0 && f <= sub.frames(k - 1))) {
-          return absl::InvalidArgumentError(
-              absl::StrCat(sub_field, "[", k, "] is out of range or not ascending"));
-        }
-        learned.frames.push_back(static_cast<int>(f));
-      }
-      p.subplaces.push_back(std::move(learned));
-    }
-    for (const std::string& s : r.robot_ids()) p.robot_ids.push_back(s);
-    for (int k = 0; k < r.neighbour_place_ids_size(); ++k) {
-      const uint64_t id = r.neighbour_place_ids(k);
-      if (id == 0 || id > static_cast<uint64_t>(n) || id == p.id ||
-          (k > 0 && id <= r.neighbour_place_ids(k - 1))) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            field, ".neighbour_place_ids[", k, "] = ", id,
-            " is not another place's id in ascending order"));
-      }
-      p.neighbours.push_back(id);
-    }
-    anchors.insert(anchors.end(), r.anchor_mean().begin(), r.anchor_mean().end());
-    memory.places_.push_back(std::move(p));
+absl::Status PlaceMemory::Restorer::AddPlace(const topos::v1::LearnedPlaceRecord& r) {
+  const int i = static_cast<int>(memory_.places_.size());
+  const int n = static_cast<int>(next_place_id_ - 1);
+  const int d = memory_.options_.descriptor_length;
+  if (i >= n) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("next_place_id ", next_place_id_, " does not follow ", i + 1, " places"));
   }
+  if (!nodes_.empty()) return absl::InvalidArgumentError("places after tree nodes");
+  const std::string field = absl::StrCat("places[", i, "]");
+  if (r.leaf_index() != static_cast<uint32_t>(i) || r.place_id() != static_cast<uint64_t>(i) + 1) {
+    return absl::InvalidArgumentError(field + ": leaf_index/place_id out of sequence");
+  }
+  TOPOS_RETURN_IF_ERROR(CheckDescriptorValues(r.anchor_mean(), d, field + ".anchor_mean"));
+  if (r.frames_size() == 0) return absl::InvalidArgumentError(field + ".frames is empty");
+  LearnedPlace p;
+  p.id = r.place_id();
+  p.leaf = i;
+  p.descriptors.resize(static_cast<size_t>(r.frames_size()) * d);
+  for (int f = 0; f < r.frames_size(); ++f) {
+    TOPOS_RETURN_IF_ERROR(CheckDescriptorValues(
+        r.frames(f).values(), d, absl::StrCat(field, ".frames[", f, "].descriptor")));
+    p.frame_ids.push_back(r.frames(f).frame_id());
+    std::copy_n(r.frames(f).values().data(), d, p.descriptors.data() + static_cast<size_t>(f) * d);
+  }
+  if (r.subplaces_size() == 0) return absl::InvalidArgumentError(field + ".subplaces is empty");
+  PendingModels models;
+  models.place = r.model();
+  for (int s = 0; s < r.subplaces_size(); ++s) {
+    const topos::v1::LearnedSubplace& sub = r.subplaces(s);
+    const std::string sub_field = absl::StrCat(field, ".subplaces[", s, "].frames");
+    if (sub.frames_size() == 0) return absl::InvalidArgumentError(sub_field + " is empty");
+    LearnedSubplace learned;
+    for (int k = 0; k < sub.frames_size(); ++k) {
+      const uint32_t f = sub.frames(k);
+      if (f >= static_cast<uint32_t>(r.frames_size()) || (k > 0 && f <= sub.frames(k - 1))) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(sub_field, "[", k, "] is out of range or not ascending"));
+      }
+      learned.frames.push_back(static_cast<int>(f));
+    }
+    p.subplaces.push_back(std::move(learned));
+    models.subplaces.push_back(sub.model());
+  }
+  for (const std::string& s : r.robot_ids()) p.robot_ids.push_back(s);
+  for (int k = 0; k < r.neighbour_place_ids_size(); ++k) {
+    const uint64_t id = r.neighbour_place_ids(k);
+    if (id == 0 || id > static_cast<uint64_t>(n) || id == p.id ||
+        (k > 0 && id <= r.neighbour_place_ids(k - 1))) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ".neighbour_place_ids[", k, "] = ", id,
+                       " is not another place's id in ascending order"));
+    }
+    p.neighbours.push_back(id);
+  }
+  anchors_.insert(anchors_.end(), r.anchor_mean().begin(), r.anchor_mean().end());
+  frame_counts_.push_back(r.frames_size());
+  place_models_.push_back(std::move(models));
+  memory_.places_.push_back(std::move(p));
+  return absl::OkStatus();
+}
+
+absl::Status PlaceMemory::Restorer::AddNode(const topos::v1::TreeNodeRecord& r) {
+  const int n = static_cast<int>(next_place_id_ - 1);
+  if (static_cast<int>(nodes_.size()) + 1 >= n) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("nodes: more than ", nodes_.size(), " records for ", n, " places"));
+  }
+  nodes_.push_back(r);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<PlaceMemory> PlaceMemory::Restorer::Finish() && {
+  const int n = static_cast<int>(memory_.places_.size());
+  const int d = memory_.options_.descriptor_length;
+  if (next_place_id_ != static_cast<uint64_t>(n) + 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("next_place_id ", next_place_id_, " does not follow ", n, " places"));
+  }
+  if (static_cast<int>(nodes_.size()) != (n > 0 ? n - 1 : 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("nodes: ", nodes_.size(), " records for ", n, " places"));
+  }
+  PlaceMemory& memory = memory_;
   for (int i = 0; i < n; ++i) {
-    const topos::v1::LearnedPlaceRecord& r = state.places(i);
     const std::string field = absl::StrCat("places[", i, "]");
     LearnedPlace& p = memory.places_[i];
-    TOPOS_ASSIGN_OR_RETURN(p.model, SvmFromProto(r.model(), frame_counts, field + ".model"));
-    for (int s = 0; s < r.subplaces_size(); ++s) {
+    const PendingModels& models = place_models_[i];
+    TOPOS_ASSIGN_OR_RETURN(p.model, SvmFromProto(models.place, frame_counts_, field + ".model"));
+    for (size_t s = 0; s < models.subplaces.size(); ++s) {
       TOPOS_ASSIGN_OR_RETURN(p.subplaces[s].model,
-                             SvmFromProto(r.subplaces(s).model(), frame_counts,
+                             SvmFromProto(models.subplaces[s], frame_counts_,
                                           absl::StrCat(field, ".subplaces[", s, "].model")));
     }
   }
+  place_models_ = {};
 
   // Links are stored at both ends (one write batch holds both records).
   for (const LearnedPlace& p : memory.places_) {
@@ -303,7 +362,7 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
   std::vector<int> pointer(n);
   std::vector<double> height(n);
   for (int k = 0; k + 1 < n; ++k) {
-    const topos::v1::TreeNodeRecord& r = state.nodes(k);
+    const topos::v1::TreeNodeRecord& r = nodes_[k];
     if (r.key() != static_cast<uint32_t>(k)) {
       return absl::InvalidArgumentError(absl::StrCat("nodes[", k, "].key is ", r.key()));
     }
@@ -315,16 +374,17 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
     height[n - 1] = std::numeric_limits<double>::infinity();
   }
   absl::StatusOr<PlaceTree> tree =
-      PlaceTree::FromArrays(d, std::move(anchors), std::move(pointer), std::move(height));
+      PlaceTree::FromArrays(d, std::move(anchors_), std::move(pointer), std::move(height));
   if (!tree.ok())
     return absl::InvalidArgumentError(absl::StrCat("nodes: ", tree.status().message()));
   memory.tree_ = *std::move(tree);
 
   // Derived state, bottom-up; stored models are kept, never retrained.
   memory.leaf_samples_.resize(n);
+  std::vector<int> all;
   for (int i = 0; i < n; ++i) {
     LearnedPlace& p = memory.places_[i];
-    std::vector<int> all(p.frame_count());
+    all.resize(p.frame_count());
     for (int f = 0; f < p.frame_count(); ++f) all[f] = f;
     p.mean = MeanOfFrames(p.descriptors, d, all);
     for (LearnedSubplace& s : p.subplaces) s.mean = MeanOfFrames(p.descriptors, d, s.frames);
@@ -335,10 +395,10 @@ absl::StatusOr<PlaceMemory> PlaceMemory::FromProto(const topos::v1::MemoryState&
   for (int key : memory.tree_.BottomUpOrder()) {
     memory.nodes_[key].sample = memory.DeriveInternal(key);
     TOPOS_ASSIGN_OR_RETURN(memory.nodes_[key].model,
-                           SvmFromProto(state.nodes(key).model(), frame_counts,
+                           SvmFromProto(nodes_[key].model(), frame_counts_,
                                         absl::StrCat("nodes[", key, "].model")));
   }
-  return memory;
+  return std::move(memory_);
 }
 
 }  // namespace topos

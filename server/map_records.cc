@@ -104,37 +104,47 @@ absl::StatusOr<std::optional<topos::v1::PlaceThumbnailRecord>> ReadThumbnail(
   return std::optional<topos::v1::PlaceThumbnailRecord>(std::move(record));
 }
 
-absl::StatusOr<topos::v1::MemoryState*> ReadMemoryState(storage::MapStore* store,
-                                                        const std::string& map_id,
-                                                        google::protobuf::Arena* arena) {
-  TOPOS_ASSIGN_OR_RETURN(std::optional<std::string> header,
+absl::StatusOr<std::optional<StoredMemory>> ReadMemory(storage::MapStore* store,
+                                                      const std::string& map_id) {
+  TOPOS_ASSIGN_OR_RETURN(std::optional<std::string> header_bytes,
                          store->GetRecord(map_id, RECORD_KIND_TREE, kHeaderKey));
-  if (!header.has_value()) return nullptr;
-  auto* state = google::protobuf::Arena::CreateMessage<topos::v1::MemoryState>(arena);
-  if (!state->ParseFromString(*header)) {
-    return absl::DataLossError("stored memory header does not parse");
-  }
-  state->clear_places();
-  state->clear_nodes();
+  if (!header_bytes.has_value()) return std::optional<StoredMemory>();
+  TOPOS_ASSIGN_OR_RETURN(topos::v1::MemoryState header,
+                         Parse<topos::v1::MemoryState>(*header_bytes, "memory header"));
+  header.clear_places();
+  header.clear_nodes();
+  auto inconsistent = [&map_id](const absl::Status& s) {
+    return absl::DataLossError(
+        absl::StrCat("stored memory of map ", map_id, " is inconsistent: ", s.message()));
+  };
+  absl::StatusOr<PlaceMemory::Restorer> restorer = PlaceMemory::Restorer::Begin(header);
+  if (!restorer.ok()) return inconsistent(restorer.status());
+  // One record is parsed at a time into a reused message; a restore error
+  // is the memory's, a parse error the record's.
+  topos::v1::LearnedPlaceRecord place;
+  absl::Status restore_error;
   TOPOS_RETURN_IF_ERROR(ForEachRecordPage(
-      store, map_id, RECORD_KIND_PLACE, "", [state](const StoredRecord& record) {
-        if (!state->add_places()->ParseFromString(record.value)) {
+      store, map_id, RECORD_KIND_PLACE, "", [&](const StoredRecord& record) {
+        if (!place.ParseFromString(record.value)) {
           return absl::DataLossError(absl::StrCat("stored place ", record.key, " does not parse"));
         }
-        return absl::OkStatus();
+        restore_error = restorer->AddPlace(place);
+        return restore_error.ok() ? absl::OkStatus() : inconsistent(restore_error);
       }));
-  std::sort(state->mutable_places()->pointer_begin(), state->mutable_places()->pointer_end(),
-            [](const auto* a, const auto* b) { return a->leaf_index() < b->leaf_index(); });
+  topos::v1::TreeNodeRecord node;
   // "header" sorts before "node/", so listing after the prefix skips it.
   TOPOS_RETURN_IF_ERROR(ForEachRecordPage(
-      store, map_id, RECORD_KIND_TREE, kNodePrefix, [state](const StoredRecord& record) {
+      store, map_id, RECORD_KIND_TREE, kNodePrefix, [&](const StoredRecord& record) {
         if (record.key.rfind(kNodePrefix, 0) != 0) return absl::OkStatus();
-        if (!state->add_nodes()->ParseFromString(record.value)) {
+        if (!node.ParseFromString(record.value)) {
           return absl::DataLossError(absl::StrCat("stored tree ", record.key, " does not parse"));
         }
-        return absl::OkStatus();
+        restore_error = restorer->AddNode(node);
+        return restore_error.ok() ? absl::OkStatus() : inconsistent(restore_error);
       }));
-  return state;
+  absl::StatusOr<PlaceMemory> memory = std::move(*restorer).Finish();
+  if (!memory.ok()) return inconsistent(memory.status());
+  return std::optional<StoredMemory>(StoredMemory{std::move(header), *std::move(memory)});
 }
 
 absl::StatusOr<std::vector<PlaceEventRecord>> ReadPlaceEvents(storage::MapStore* store,

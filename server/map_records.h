@@ -32,8 +32,8 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "google/protobuf/arena.h"
 #include "google/protobuf/timestamp.pb.h"
+#include "core/place_memory.h"
 #include "storage/map_store.h"
 #include "topos/v1/detector_state.pb.h"
 #include "topos/v1/map_archive.pb.h"
@@ -58,14 +58,21 @@ storage::RecordWrite PutThumbnail(uint64_t place_id, const topos::v1::PlaceThumb
 
 // ---- Reads (DATA_LOSS naming the record when one does not parse) -------------
 
-// The stored memory of map `map_id` (header, places in leaf order, nodes),
-// allocated on `arena` (a map of 10^5 places is millions of small arrays:
-// BENCHMARKS.md, "Cold start"), or nullptr for a map that never learned a
-// place (no header). Reads the records a page at a time: call it as the
-// map's single writer.
-absl::StatusOr<topos::v1::MemoryState*> ReadMemoryState(storage::MapStore* store,
-                                                        const std::string& map_id,
-                                                        google::protobuf::Arena* arena);
+// A map's stored memory: the memory, and its header record (the
+// MemoryState without places and nodes).
+struct StoredMemory {
+  topos::v1::MemoryState header;
+  PlaceMemory memory;
+};
+
+// The stored memory of map `map_id`, restored a record at a time
+// (PlaceMemory::Restorer: a map of 10^5 places is never held parsed whole,
+// BENCHMARKS.md "Cold start"), or nullopt for a map that never learned a
+// place (no header). DATA_LOSS naming the record that does not parse, or
+// "stored memory of map M is inconsistent: ..." with the restore's error.
+// Reads the records a page at a time: call it as the map's single writer.
+absl::StatusOr<std::optional<StoredMemory>> ReadMemory(storage::MapStore* store,
+                                                      const std::string& map_id);
 
 // A stored place event, as much of it as a reload needs.
 struct PlaceEventRecord {

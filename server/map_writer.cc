@@ -30,29 +30,15 @@ absl::StatusOr<std::unique_ptr<MapWriter>> MapWriter::Load(const std::string& ma
 absl::Status MapWriter::ReloadLocked() {
   TOPOS_ASSIGN_OR_RETURN(map_, store_->GetMap(map_id_));
   refuses_writes_.store(!CheckTakesWrites(map_).ok());
-  // The parsed records live on an arena: one block list freed at once
-  // instead of millions of small arrays (BENCHMARKS.md, "Cold start").
-  google::protobuf::ArenaOptions arena_options;
-  arena_options.start_block_size = 64 << 10;
-  arena_options.max_block_size = 8 << 20;
-  google::protobuf::Arena arena(arena_options);
-  TOPOS_ASSIGN_OR_RETURN(topos::v1::MemoryState * state,
-                         records::ReadMemoryState(store_, map_id_, &arena));
-  if (state == nullptr) {
+  TOPOS_ASSIGN_OR_RETURN(std::optional<records::StoredMemory> stored,
+                         records::ReadMemory(store_, map_id_));
+  if (!stored.has_value()) {
     TOPOS_ASSIGN_OR_RETURN(PlaceMemory memory, PlaceMemory::Create(options_));
     memory_.emplace(std::move(memory));
     header_ = memory_->ToProto();  // empty: no places, no nodes
   } else {
-    absl::StatusOr<PlaceMemory> memory = PlaceMemory::FromProto(*state);
-    if (!memory.ok()) {
-      return absl::DataLossError(absl::StrCat("stored memory of map ", map_id_,
-                                              " is inconsistent: ", memory.status().message()));
-    }
-    memory_.emplace(*std::move(memory));
-    // The header alone: copying first would copy every place.
-    state->clear_places();
-    state->clear_nodes();
-    header_ = *state;
+    memory_.emplace(std::move(stored->memory));
+    header_ = std::move(stored->header);
   }
 
   stats_.clear();

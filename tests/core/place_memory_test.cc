@@ -230,6 +230,30 @@ TEST(PlaceMemoryTest, RecognitionThresholdIsRespected) {
   EXPECT_TRUE(loose->Recognize(query)->recognized);
 }
 
+// The record-at-a-time restore is FromProto; a record count that disagrees
+// with next_place_id is an error wherever it shows.
+TEST(PlaceMemoryTest, RestorerRebuildsTheMemoryRecordByRecord) {
+  PlaceMemory m = NewMemory();
+  LearnSeeds(m, 6);
+  const topos::v1::MemoryState state = m.ToProto();
+  absl::StatusOr<PlaceMemory::Restorer> r = PlaceMemory::Restorer::Begin(state);
+  ASSERT_TRUE(r.ok()) << r.status();
+  for (const auto& place : state.places()) ASSERT_TRUE(r->AddPlace(place).ok());
+  EXPECT_EQ(r->AddPlace(state.places(0)).code(), absl::StatusCode::kInvalidArgument);
+  for (const auto& node : state.nodes()) ASSERT_TRUE(r->AddNode(node).ok());
+  EXPECT_EQ(r->AddNode(state.nodes(0)).code(), absl::StatusCode::kInvalidArgument);
+  absl::StatusOr<PlaceMemory> restored = std::move(*r).Finish();
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ(Bytes(*restored), Bytes(m));
+  EXPECT_EQ(restored->Recognize(MakePlace(4, {10}, 31))->path.size(),
+            m.Recognize(MakePlace(4, {10}, 31))->path.size());
+
+  r = PlaceMemory::Restorer::Begin(state);
+  ASSERT_TRUE(r.ok());
+  for (int i = 0; i + 1 < state.places_size(); ++i) ASSERT_TRUE(r->AddPlace(state.places(i)).ok());
+  EXPECT_EQ(std::move(*r).Finish().status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST(PlaceMemoryTest, RecognizeChangesNothing) {
   PlaceMemory m = NewMemory();
   LearnSeeds(m, 5);

@@ -5,7 +5,8 @@
 #include "server/map_records.h"
 
 #include <memory>
-#include <set>
+#include <utility>
+#include <vector>
 #include <string>
 
 #include "gtest/gtest.h"
@@ -133,65 +134,90 @@ TEST_F(MapRecordsStoreTest, PlaceEventsComeBackByNumberInEventOrder) {
   EXPECT_FALSE((*events)[1].learned);
 }
 
-TEST_F(MapRecordsStoreTest, AMapThatNeverLearnedHasNoMemoryState) {
-  google::protobuf::Arena arena;
-  auto state = ReadMemoryState(store_.get(), "m", &arena);
-  ASSERT_TRUE(state.ok()) << state.status();
-  EXPECT_EQ(*state, nullptr);
-  topos::v1::MemoryState header;
-  header.set_next_place_id(3);
-  topos::v1::LearnedPlaceRecord second, first;
-  second.set_leaf_index(1);
-  first.set_leaf_index(0);
-  Write({PutMemoryHeader(header), PutPlace(2, second), PutPlace(1, first),
-         PutTreeNode(0, topos::v1::TreeNodeRecord())});
-  state = ReadMemoryState(store_.get(), "m", &arena);
-  ASSERT_TRUE(state.ok() && *state != nullptr) << state.status();
-  EXPECT_EQ((*state)->GetArena(), &arena);
-  EXPECT_EQ((*state)->next_place_id(), 3u);
-  ASSERT_EQ((*state)->places_size(), 2);
-  EXPECT_EQ((*state)->places(0).leaf_index(), 0u);  // leaf order
-  EXPECT_EQ((*state)->nodes_size(), 1);
+// A memory of `places` places (2 frames of 8 values each), learned at once.
+PlaceMemory SmallMemory(int places) {
+  PlaceMemoryOptions options;
+  options.descriptor_length = 8;
+  absl::StatusOr<PlaceMemory> memory = PlaceMemory::Create(options);
+  EXPECT_TRUE(memory.ok()) << memory.status();
+  std::vector<DetectedPlace> detected(places);
+  uint32_t x = 7;
+  for (int i = 0; i < places; ++i) {
+    for (int f = 0; f < 2; ++f) {
+      std::vector<float> v(8);
+      for (float& value : v) {
+        x = x * 1103515245u + 12345u;
+        value = static_cast<float>(i % 17) + static_cast<float>(x >> 16) / 65536.0f;
+      }
+      detected[i].frame_ids.push_back(static_cast<uint64_t>(i) * 10 + f);
+      detected[i].descriptors.push_back(std::move(v));
+    }
+    Subplace both;
+    both.members = {0, 1};
+    detected[i].subplaces.push_back(std::move(both));
+  }
+  EXPECT_TRUE(memory->BulkLearn(detected, "robot").ok());
+  return *std::move(memory);
 }
 
-// The records are read a page at a time: a map of more records than a page
-// (and exactly a multiple of it) reads back whole, in leaf order.
-TEST_F(MapRecordsStoreTest, AMemoryOfManyPagesReadsBackWhole) {
-  for (int places : {700, 512}) {
+// The records the server writes for `memory`: one per place and node, and
+// the header.
+std::vector<storage::RecordWrite> MemoryRecords(const PlaceMemory& memory) {
+  std::vector<storage::RecordWrite> writes;
+  topos::v1::MemoryState header = memory.ToProto();
+  header.clear_places();
+  header.clear_nodes();
+  writes.push_back(PutMemoryHeader(header));
+  for (const LearnedPlace& p : memory.places()) writes.push_back(PutPlace(p.id, *memory.PlaceRecord(p.id)));
+  for (int k = 0; k < memory.tree().internal_count(); ++k) {
+    writes.push_back(PutTreeNode(k, *memory.NodeRecord(k)));
+  }
+  return writes;
+}
+
+TEST_F(MapRecordsStoreTest, AMapThatNeverLearnedHasNoMemory) {
+  auto stored = ReadMemory(store_.get(), "m");
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_FALSE(stored->has_value());
+}
+
+// Restored a page of records at a time (more places than a page, and
+// exactly a multiple of it), the memory is the one that was written.
+TEST_F(MapRecordsStoreTest, AStoredMemoryOfManyPagesReadsBackEqual) {
+  for (int places : {700, 512, 3}) {
     const std::string map_id = "m" + std::to_string(places);
     topos::v1::Map map;
     map.set_name("maps/" + map_id);
     ASSERT_TRUE(store_->CreateMap(map_id, map, "").ok());
+    const PlaceMemory memory = SmallMemory(places);
     storage::MapWriteBatch batch;
     batch.map_id = map_id;
-    topos::v1::MemoryState header;
-    header.set_next_place_id(places + 1);
-    batch.writes.push_back(PutMemoryHeader(header));
-    for (int i = 0; i < places; ++i) {
-      topos::v1::LearnedPlaceRecord place;
-      place.set_place_id(i + 1);
-      place.set_leaf_index(places - 1 - i);  // leaf order is not key order
-      batch.writes.push_back(PutPlace(i + 1, place));
-      if (i + 1 < places) {
-        topos::v1::TreeNodeRecord node;
-        node.set_key(i);
-        batch.writes.push_back(PutTreeNode(i, node));
-      }
-    }
+    batch.writes = MemoryRecords(memory);
     ASSERT_TRUE(store_->Write(batch).ok());
-    google::protobuf::Arena arena;
-    auto state = ReadMemoryState(store_.get(), map_id, &arena);
-    ASSERT_TRUE(state.ok() && *state != nullptr) << state.status();
-    ASSERT_EQ((*state)->places_size(), places);
-    ASSERT_EQ((*state)->nodes_size(), places - 1);
-    for (int i = 0; i < places; ++i) {
-      EXPECT_EQ((*state)->places(i).leaf_index(), static_cast<uint32_t>(i));
-      EXPECT_EQ((*state)->places(i).place_id(), static_cast<uint64_t>(places - i));
-    }
-    std::set<uint32_t> keys;
-    for (const auto& node : (*state)->nodes()) keys.insert(node.key());
-    EXPECT_EQ(keys.size(), static_cast<size_t>(places - 1));
+    auto stored = ReadMemory(store_.get(), map_id);
+    ASSERT_TRUE(stored.ok() && stored->has_value()) << stored.status();
+    EXPECT_EQ((*stored)->memory.ToProto().SerializeAsString(),
+              memory.ToProto().SerializeAsString());
+    EXPECT_EQ((*stored)->header.places_size(), 0);
+    EXPECT_EQ((*stored)->header.next_place_id(), static_cast<uint64_t>(places) + 1);
   }
+}
+
+TEST_F(MapRecordsStoreTest, AnInconsistentStoredMemoryIsDataLossNamingTheMap) {
+  const PlaceMemory memory = SmallMemory(4);
+  std::vector<storage::RecordWrite> writes = MemoryRecords(memory);
+  writes.erase(writes.begin() + 4);  // the last place
+  Write(writes);
+  auto stored = ReadMemory(store_.get(), "m");
+  EXPECT_EQ(stored.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(stored.status().message().find("stored memory of map m is inconsistent"),
+            std::string::npos)
+      << stored.status();
+  Write({{topos::v1::RECORD_KIND_PLACE, PutPlace(2, {}).key, std::string("\xff\xff")}});
+  stored = ReadMemory(store_.get(), "m");
+  EXPECT_EQ(stored.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(stored.status().message().find("0000000000000002 does not parse"), std::string::npos)
+      << stored.status();
 }
 
 }  // namespace
