@@ -17,7 +17,7 @@
 // Each repetition then opens it as a restarted server does: MapStore::Open
 // of the directory, and the first use of the map (MapRegistry::Get, i.e.
 // MapRuntime::Load: map record, pipeline, every place, node and event
-// record, PlaceMemory::FromProto), then one recognition of a learned place
+// record, the memory rebuilt by PlaceMemory::Restorer), then one recognition
 // (a robot's first query). Prints a Markdown row and a JSON line per
 // repetition: seconds for each step, CPU seconds, and the process's peak RSS
 // (VmHWM) and RSS with the map open. The page cache is whatever the host
