@@ -242,11 +242,16 @@ absl::StatusOr<PlaceMemory::Restorer> PlaceMemory::Restorer::Begin(
     r.memory_.scale_low_ = header.scale_low();
     r.memory_.scale_high_ = header.scale_high();
   }
-  r.memory_.places_.reserve(n);
-  r.place_models_.reserve(n);
-  r.frame_counts_.reserve(n);
-  r.anchors_.reserve(n * options.descriptor_length);
-  r.nodes_.reserve(n > 0 ? n - 1 : 0);
+  // next_place_id is only a claim until the records arrive (a corrupt
+  // header or an imported archive could name 2^31 places), so the reserve
+  // is capped; bigger maps grow the vectors.
+  constexpr size_t kMaxReservedPlaces = size_t{1} << 18;
+  const size_t reserved = std::min(n, kMaxReservedPlaces);
+  r.memory_.places_.reserve(reserved);
+  r.place_models_.reserve(reserved);
+  r.frame_counts_.reserve(reserved);
+  r.anchors_.reserve(reserved * options.descriptor_length);
+  r.nodes_.reserve(reserved);
   return r;
 }
 

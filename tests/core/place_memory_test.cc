@@ -252,6 +252,18 @@ TEST(PlaceMemoryTest, RestorerRebuildsTheMemoryRecordByRecord) {
   ASSERT_TRUE(r.ok());
   for (int i = 0; i + 1 < state.places_size(); ++i) ASSERT_TRUE(r->AddPlace(state.places(i)).ok());
   EXPECT_EQ(std::move(*r).Finish().status().code(), absl::StatusCode::kInvalidArgument);
+
+  // A header claiming 2^31 - 2 places is an error when the records end, not
+  // an allocation of them up front.
+  topos::v1::MemoryState huge = state;
+  huge.set_next_place_id(std::numeric_limits<int>::max());
+  r = PlaceMemory::Restorer::Begin(huge);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_TRUE(r->AddPlace(state.places(0)).ok());
+  EXPECT_EQ(std::move(*r).Finish().status().code(), absl::StatusCode::kInvalidArgument);
+  huge.set_next_place_id(uint64_t{1} << 40);
+  EXPECT_EQ(PlaceMemory::Restorer::Begin(huge).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(PlaceMemoryTest, RecognizeChangesNothing) {
