@@ -197,6 +197,13 @@ struct PlaceMemoryOptions {
   double band_threshold = std::numeric_limits<double>::infinity();
   double band_margin = 0.0;
   double band_fraction = 0.5;
+  // kBestPlace's evidence checks on a recognition by rules 1-2
+  // (place_memory_best_place.cc states them; off by default, not yet in
+  // MapConfig nor in ToProto): the floor on the best place's SVM vote
+  // Σ_j w_j η_j (in [0, 1]; 0: off) and the band veto (the best band, with
+  // band_fraction of D's frames inside, must be the best place's).
+  double min_svm_votes = 0.0;
+  bool band_veto = false;
   // Shift-tolerant ρ (core/shifted_correlation.h): values per column of the
   // place view and the largest shift in columns. 0 / 0 = the thesis's rigid
   // ρ. view_column_length must divide descriptor_length into more than
@@ -293,6 +300,9 @@ struct Recognition {
   uint64_t best_place_id = 0;
   double best_score = 0.0;
   double runner_up_score = 0.0;
+  // kBestPlace: the best place's g split into its ρ part Σ_j w_j ρ_j (the
+  // rest of best_score is the SVMs' vote Σ_j w_j η_j); 0 otherwise.
+  double best_correlation = 0.0;
   // kBestPlace with the path rule: the best place is a step along the path
   // of ObserveContext (a neighbour of path_place_id, no step back), and
   // whether that path was long enough for the relaxed threshold and margin.
@@ -305,6 +315,9 @@ struct Recognition {
   double band_score = 0.0;
   double band_runner_up_score = 0.0;
   bool by_band = false;
+  // kBestPlace: rules 1-2 accepted the best place and an evidence check
+  // (min_view_correlation, band_veto) declined it.
+  bool evidence_declined = false;
   // Top-down chosen nodes with their g (the last one failed τ_r if not
   // recognised). For large memories: the confirmed levels of the winner.
   std::vector<RecognitionStep> path;
@@ -432,6 +445,11 @@ class PlaceMemory {
   // `out` or leaves it as it is, with the band's diagnostics.
   void BandRule(const Query& query, std::vector<std::pair<double, int>> scored, int previous_leaf,
                 Recognition* out) const;
+  // The alignment both the band rule and the band veto use: the leaf of
+  // the best band that holds band_fraction of D's frames (-1 for none),
+  // with its diagnostics written into `out`.
+  int BestBandPlace(const Query& query, std::vector<std::pair<double, int>> scored,
+                    int previous_leaf, Recognition* out) const;
   // Links places a and b (ids; no-op when equal, 0 or already linked);
   // appends the ids whose records changed to `changed`.
   void Link(uint64_t a, uint64_t b, std::vector<uint64_t>* changed);
@@ -446,8 +464,14 @@ class PlaceMemory {
   // (core/shifted_correlation.h's ρ_S when the options ask for shifts).
   double ViewCorrelation(const Query& query, int query_subplace, std::span<const float> mean,
                          std::span<const double> z) const;
-  // g_node(D), f_l(D) and their pieces.
+  // g_node(D), f_l(D) and their pieces; g = correlation + votes, the
+  // weighted ρ and the weighted SVM acceptance η.
+  struct ScoreParts {
+    double correlation = 0.0;
+    double votes = 0.0;
+  };
   double NodeScore(const Query& query, TreeNode node) const;
+  ScoreParts NodeScoreParts(const Query& query, TreeNode node) const;
   double SubplaceScore(const Query& query, int query_subplace, std::span<const float> mean,
                        const std::vector<double>& z, const FrameSvm& model) const;
   void FinishAtLeaf(const Query& query, int leaf, Recognition* out) const;

@@ -28,8 +28,8 @@ constexpr double kBandSlopes[] = {0.8, 1.0, 1.25};
 
 }  // namespace
 
-void PlaceMemory::BandRule(const Query& query, std::vector<std::pair<double, int>> scored,
-                           int previous_leaf, Recognition* out) const {
+int PlaceMemory::BestBandPlace(const Query& query, std::vector<std::pair<double, int>> scored,
+                               int previous_leaf, Recognition* out) const {
   std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) {
     return a.first > b.first || (a.first == b.first && a.second < b.second);
   });
@@ -46,7 +46,7 @@ void PlaceMemory::BandRule(const Query& query, std::vector<std::pair<double, int
   for (int k = 0; k < top; ++k) {
     for (uint64_t n : places_[scored[k].second].neighbours) add(places_[n - 1].leaf);
   }
-  if (leaves.empty()) return;
+  if (leaves.empty()) return -1;
 
   // Query frames in stream order; a long place is subsampled with a stride,
   // which scales the slopes.
@@ -56,7 +56,7 @@ void PlaceMemory::BandRule(const Query& query, std::vector<std::pair<double, int
   std::vector<int> rows;
   for (int i = 0; i < static_cast<int>(frames.size()); i += stride) rows.push_back(i);
   const int n = static_cast<int>(rows.size());
-  if (n == 0) return;
+  if (n == 0) return -1;
   std::vector<double> slopes;
   for (double v : kBandSlopes) slopes.push_back(v * stride);
   const int min_inside =
@@ -91,7 +91,7 @@ void PlaceMemory::BandRule(const Query& query, std::vector<std::pair<double, int
       winner = static_cast<int>(c);
     }
   }
-  if (winner < 0) return;
+  if (winner < 0) return -1;
   double runner_up = kNone;
   for (size_t c = 0; c < leaves.size(); ++c) {
     if (static_cast<int>(c) != winner) runner_up = std::max(runner_up, scores[c]);
@@ -99,11 +99,17 @@ void PlaceMemory::BandRule(const Query& query, std::vector<std::pair<double, int
   out->band_place_id = places_[leaves[winner]].id;
   out->band_score = winner_score;
   out->band_runner_up_score = runner_up;
-  if (!(winner_score > options_.band_threshold) ||
-      !(winner_score - runner_up >= options_.band_margin)) {
+  return leaves[winner];
+}
+
+void PlaceMemory::BandRule(const Query& query, std::vector<std::pair<double, int>> scored,
+                           int previous_leaf, Recognition* out) const {
+  const int winner = BestBandPlace(query, std::move(scored), previous_leaf, out);
+  if (winner < 0 || !(out->band_score > options_.band_threshold) ||
+      !(out->band_score - out->band_runner_up_score >= options_.band_margin)) {
     return;
   }
-  FinishAtLeaf(query, leaves[winner], out);
+  FinishAtLeaf(query, winner, out);
   out->by_band = true;
 }
 

@@ -1,5 +1,19 @@
 // PlaceMemory's kBestPlace recognition rule and the topological links
 // (core/place_memory.h states the rules).
+//
+// Evidence checks (PlaceMemoryOptions::min_svm_votes, band_veto; off by
+// default). A place rules 1-2 accept is still declined (learned: a
+// duplicate, never a merge) when
+//   * its SVM's vote Σ_j w_j η_j is below min_svm_votes: g = ρ + η, and a
+//     g just above τ_r from ρ alone means no frame of D falls inside the
+//     place's learned distribution. Why: every false merge of the map
+//     defaults across a sideways shift plus a change of light on the report
+//     pairs had g = ρ in 0.953-0.958 with η = 0 (EVALUATION.md, "Evidence
+//     checks");
+//   * with band_veto, the best band (the band rule's alignment, the same
+//     compared places and band_fraction) lies in another place than b: the
+//     place mean matched, the frames in their order did not.
+// With the band rule on, a declined place then goes to the band rule.
 #include <algorithm>
 #include <limits>
 #include <numeric>
@@ -35,15 +49,18 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
   int best = -1;
   double best_score = kNone;
   double runner_up = kNone;
+  double best_correlation = 0.0;
   std::vector<std::pair<double, int>> scored;  // (g, leaf), for the band rule
   for (int leaf : candidates) {
     if (leaf == previous_leaf) continue;
-    const double g = NodeScore(query, TreeNode::Leaf(leaf));
+    const ScoreParts parts = NodeScoreParts(query, TreeNode::Leaf(leaf));
+    const double g = parts.correlation + parts.votes;
     scored.emplace_back(g, leaf);
     if (g > best_score || (g == best_score && leaf < best)) {
       runner_up = best_score;
       best_score = g;
       best = leaf;
+      best_correlation = parts.correlation;
     } else if (g > runner_up) {
       runner_up = g;
     }
@@ -53,6 +70,7 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
   out.best_place_id = places_[best].id;
   out.best_score = best_score;
   out.runner_up_score = runner_up;
+  out.best_correlation = best_correlation;
   out.path.push_back({TreeNode::Leaf(best), best_score});
   out.score = best_score;
   // Rule 2: the margin, relaxed along the robot's path.
@@ -77,8 +95,19 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
       margin = options_.sequence_margin;
     }
   }
-  // Rule 1 and rule 2; the band rule when they decline.
-  if (!(best_score > threshold) || best_score - runner_up < margin) {
+  // Rule 1 and rule 2, then the evidence checks: b's SVM must accept some of
+  // D's frames, and D's frames must line up best with b's. The band rule
+  // when they decline.
+  bool accept = best_score > threshold && best_score - runner_up >= margin;
+  if (accept && best_score - best_correlation < options_.min_svm_votes) {
+    accept = false;
+    out.evidence_declined = true;
+  }
+  if (accept && options_.band_veto && BestBandPlace(query, scored, previous_leaf, &out) != best) {
+    accept = false;
+    out.evidence_declined = true;
+  }
+  if (!accept) {
     if (options_.band_rule()) BandRule(query, std::move(scored), previous_leaf, &out);
     return out;
   }

@@ -72,6 +72,11 @@ double PlaceMemory::SubplaceScore(const Query& query, int query_subplace,
 }
 
 double PlaceMemory::NodeScore(const Query& query, TreeNode node) const {
+  const ScoreParts parts = NodeScoreParts(query, node);
+  return parts.correlation + parts.votes;
+}
+
+PlaceMemory::ScoreParts PlaceMemory::NodeScoreParts(const Query& query, TreeNode node) const {
   const std::span<const float> mean = NodeMean(node);
   const std::vector<double> z =
       options_.max_column_shift > 0 ? std::vector<double>() : StandardizeForCorrelation(mean);
@@ -91,11 +96,12 @@ double PlaceMemory::NodeScore(const Query& query, TreeNode node) const {
     }
     eta = AcceptedFractions(values, offsets, sizes);
   }
-  double g = 0.0;
+  ScoreParts parts;
   for (size_t j = 0; j < query.subs.size(); ++j) {
-    g += query.subs[j].weight * (ViewCorrelation(query, static_cast<int>(j), mean, z) + eta[j]);
+    parts.correlation += query.subs[j].weight * ViewCorrelation(query, static_cast<int>(j), mean, z);
+    parts.votes += query.subs[j].weight * eta[j];
   }
-  return g;
+  return parts;
 }
 
 void PlaceMemory::FinishAtLeaf(const Query& query, int leaf, Recognition* out) const {

@@ -392,6 +392,11 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
     c->memory.band_margin = value;
   } else if (name == "band_fraction") {
     c->memory.band_fraction = value;
+  } else if (name == "min_votes") {
+    c->memory.min_svm_votes = value;
+  } else if (name == "band_veto") {
+    TOPOS_RETURN_IF_ERROR(need_int());
+    c->memory.band_veto = as_int != 0;
   } else if (name == "path_length") {
     TOPOS_RETURN_IF_ERROR(need_int());
     c->memory.path_length = as_int;
@@ -406,7 +411,7 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
         "' (tau_kappa, tau_kappa_hue, tau_mu, tau_sigma, tau_w, tau_n, tau_p, gamma, nu, tau_r, "
         "segmentation, change_window, change_threshold, stream_mean_prior, rule, margin, "
         "sequence_margin, sequence_hops, path_threshold, path_length, path_vote, band_threshold, "
-        "band_margin, band_fraction, column_shift)"));
+        "band_margin, band_fraction, min_votes, band_veto, column_shift)"));
   }
   TOPOS_RETURN_IF_ERROR(c->detector.Validate());
   return c->memory.Validate();

@@ -1,0 +1,179 @@
+// kBestPlace's evidence checks (core/place_memory.h, "Evidence checks"): a
+// place rules 1-2 accept is still declined when its SVM's vote (the η part
+// of g) is below min_svm_votes, or, with band_veto, when the detected
+// place's frames line up best with another compared place's frames.
+// Hand-made 64-value frames: pseudo-random views; with γ = 1000 no query
+// frame gets an SVM vote, so g is the place mean's ρ alone.
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "core/place_memory.h"
+#include "gtest/gtest.h"
+
+namespace topos {
+namespace {
+
+constexpr int kDim = 64;
+constexpr int kFrames = 6;
+
+uint64_t SplitMix(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// A pseudo-random view in [1, 2) per key.
+std::vector<float> View(uint64_t key) {
+  std::vector<float> v(kDim);
+  for (int i = 0; i < kDim; ++i) {
+    v[i] = 1.0f + static_cast<float>(SplitMix(key * 1000003 + i) >> 40) / 16777216.0f;
+  }
+  return v;
+}
+
+std::vector<float> Mix(const std::vector<float>& a, uint64_t noise_key, float alpha) {
+  const std::vector<float> n = View(noise_key);
+  std::vector<float> q(kDim);
+  for (int i = 0; i < kDim; ++i) q[i] = alpha * a[i] + (1.0f - alpha) * n[i];
+  return q;
+}
+
+DetectedPlace Place(const std::vector<std::vector<float>>& frames, uint64_t first_id) {
+  DetectedPlace d;
+  Subplace s;
+  d.mean.assign(kDim, 0.0f);
+  for (size_t f = 0; f < frames.size(); ++f) {
+    d.frame_ids.push_back(first_id + f);
+    d.descriptors.push_back(frames[f]);
+    s.members.push_back(static_cast<int>(f));
+    for (int i = 0; i < kDim; ++i) d.mean[i] += frames[f][i] / static_cast<float>(frames.size());
+  }
+  s.mean = d.mean;
+  d.subplaces.push_back(s);
+  return d;
+}
+
+PlaceMemoryOptions Options() {
+  PlaceMemoryOptions o;
+  o.descriptor_length = kDim;
+  o.rule = RecognitionRule::kBestPlace;
+  o.recognition_threshold = 0.5;
+  o.recognition_margin = 0.05;
+  o.sequence_margin = 0.05;
+  o.svm.gamma = 1000.0;
+  return o;
+}
+
+// Views v_0 .. v_5 of one spot.
+std::vector<float> V(int f) { return View(700 + f); }
+
+// Places 1 and 4: unrelated. Place 2 (B): v_0 .. v_5 in order. Place 3 (C):
+// the same spots walked the other way, v_5 .. v_0, each seen with more
+// noise, so C's mean is a worse match than B's for any walk of the spots.
+PlaceMemory Map(const PlaceMemoryOptions& options) {
+  PlaceMemory m = *PlaceMemory::Create(options);
+  std::vector<std::vector<std::vector<float>>> places(4);
+  for (int f = 0; f < kFrames; ++f) {
+    places[0].push_back(View(100 + f));
+    places[1].push_back(V(f));
+    places[2].push_back(Mix(V(kFrames - 1 - f), 300 + f, 0.6f));
+    places[3].push_back(View(400 + f));
+  }
+  for (int p = 0; p < 4; ++p) {
+    absl::StatusOr<Decision> d = m.Learn(Place(places[p], 1000 * (p + 1)), "learner");
+    EXPECT_TRUE(d.ok()) << d.status();
+  }
+  return m;
+}
+
+// A revisit walking the spots the way C did (v_5 .. v_0).
+DetectedPlace ReverseWalk() {
+  std::vector<std::vector<float>> frames;
+  for (int f = 0; f < kFrames; ++f) frames.push_back(Mix(V(kFrames - 1 - f), 900 + f, 0.7f));
+  return Place(frames, 50000);
+}
+
+TEST(EvidenceChecksTest, OffByDefaultRulesOneAndTwoDecide) {
+  const PlaceMemoryOptions o = Options();
+  EXPECT_EQ(o.min_svm_votes, 0.0);
+  EXPECT_FALSE(o.band_veto);
+  PlaceMemory m = Map(o);
+  absl::StatusOr<Recognition> r = m.Recognize(ReverseWalk());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->recognized);
+  EXPECT_EQ(r->place_id, 2u);  // the better mean, not the aligned frames
+  EXPECT_FALSE(r->evidence_declined);
+  // No SVM votes: g is its ρ part.
+  EXPECT_NEAR(r->best_correlation, r->best_score, 1e-9);
+  EXPECT_GT(r->best_score - r->runner_up_score, 0.05);
+}
+
+TEST(EvidenceChecksTest, VoteFloorDeclinesAViewNoSvmAccepts) {
+  PlaceMemoryOptions o = Options();
+  o.min_svm_votes = 0.01;  // γ = 1000: no frame gets a vote
+  absl::StatusOr<Recognition> r = Map(o).Recognize(ReverseWalk());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_FALSE(r->recognized);
+  EXPECT_TRUE(r->evidence_declined);
+  EXPECT_EQ(r->best_place_id, 2u);
+  EXPECT_GT(r->best_score, o.recognition_threshold);  // rules 1-2 alone accept
+
+  // With a usable γ, B's own frames get B's votes and pass the floor.
+  o = Options();
+  o.svm = OneClassSvmParams();
+  PlaceMemory m = Map(o);
+  std::vector<std::vector<float>> frames;
+  for (int f = 0; f < kFrames; ++f) frames.push_back(V(f));
+  r = m.Recognize(Place(frames, 60000));
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_TRUE(r->recognized);
+  const double votes = r->best_score - r->best_correlation;
+  ASSERT_GT(votes, 0.1);
+  o.min_svm_votes = 0.1;
+  r = Map(o).Recognize(Place(frames, 60000));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->recognized);
+  EXPECT_EQ(r->place_id, 2u);
+  EXPECT_FALSE(r->evidence_declined);
+}
+
+TEST(EvidenceChecksTest, BandVetoDeclinesFramesThatAlignWithAnotherPlace) {
+  PlaceMemoryOptions o = Options();
+  o.band_veto = true;
+  PlaceMemory m = Map(o);
+  absl::StatusOr<Recognition> r = m.Recognize(ReverseWalk());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_FALSE(r->recognized);
+  EXPECT_TRUE(r->evidence_declined);
+  EXPECT_EQ(r->best_place_id, 2u);
+  EXPECT_EQ(r->band_place_id, 3u);  // the frames walk C's way
+  // Observe learns it (a duplicate, not a merge).
+  absl::StatusOr<Decision> d = m.Observe(ReverseWalk(), "night");
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kLearned);
+
+  // A walk the way B was learned is confirmed by its band.
+  std::vector<std::vector<float>> frames;
+  for (int f = 0; f < kFrames; ++f) frames.push_back(Mix(V(f), 950 + f, 0.7f));
+  r = Map(o).Recognize(Place(frames, 60000));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->recognized);
+  EXPECT_EQ(r->place_id, 2u);
+  EXPECT_EQ(r->band_place_id, 2u);
+  EXPECT_FALSE(r->evidence_declined);
+}
+
+TEST(EvidenceChecksTest, BadFloorIsInvalid) {
+  PlaceMemoryOptions o = Options();
+  for (double bad : {-0.1, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
+    o.min_svm_votes = bad;
+    EXPECT_FALSE(PlaceMemory::Create(o).ok()) << bad;
+  }
+  o.min_svm_votes = 0.3;
+  EXPECT_TRUE(PlaceMemory::Create(o).ok());
+}
+
+}  // namespace
+}  // namespace topos
