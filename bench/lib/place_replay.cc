@@ -1,6 +1,8 @@
 #include "bench/lib/place_replay.h"
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <set>
 
@@ -164,6 +166,29 @@ absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& 
       if (record.recognized) {
         record.correct = HalfHaveCounterparts(ground_truth, traversal_count, tolerance, t,
                                               record.frames, prior_of_place[d.place_id]);
+      }
+      // A trace of every revisit decision for diagnosing false merges
+      // (EVALUATION.md, "Evidence checks"): g, its ρ part, the runner-up, the
+      // band (with band_veto or the band rule) and the best place's frames.
+      if (std::getenv("TOPOS_DEBUG_DECISIONS") != nullptr) {
+        const Recognition& r = d.recognition;
+        std::fprintf(stderr,
+                     "DBG %s f%d-%d n%zu cp%d rec%d ok%d g%.3f rho%.3f ru%.3f best%llu band%llu "
+                     "bs%.3f bru%.3f ev%d\n",
+                     names[t].c_str(), record.frames.front(), record.frames.back(),
+                     record.frames.size(), record.has_counterpart, record.recognized,
+                     record.correct, r.best_score, r.best_correlation, r.runner_up_score,
+                     static_cast<unsigned long long>(r.best_place_id),
+                     static_cast<unsigned long long>(r.band_place_id), r.band_score,
+                     r.band_runner_up_score, r.evidence_declined);
+        if (r.best_place_id != 0) {
+          const LearnedPlace* bp = memory.place(r.best_place_id);
+          const auto [t0, f0] = FromFrameId(bp->frame_ids.front());
+          const auto [t1, f1] = FromFrameId(bp->frame_ids.back());
+          std::fprintf(stderr, "DBGPLACE %llu t%d f%d - t%d f%d n%zu\n",
+                       static_cast<unsigned long long>(r.best_place_id), t0, f0, t1, f1,
+                       bp->frame_ids.size());
+        }
       }
       out.decisions.push_back(std::move(record));
     }
