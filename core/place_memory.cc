@@ -288,6 +288,7 @@ absl::StatusOr<Decision> PlaceMemory::Observe(const DetectedPlace& place, std::s
                                               const ObserveContext& context) {
   TOPOS_RETURN_IF_ERROR(CheckContext(context));
   TOPOS_ASSIGN_OR_RETURN(Query query, PrepareQuery(place));
+  query.robot_id = robot_id;
   Recognition recognition = RecognizeQuery(query, context);
   Decision decision = recognition.recognized
                           ? MergeQuery(static_cast<int>(recognition.place_id - 1), query, robot_id)

@@ -198,10 +198,10 @@ struct PlaceMemoryOptions {
   double band_margin = 0.0;
   double band_fraction = 0.5;
   // kBestPlace's evidence checks on a recognition by rules 1-2
-  // (place_memory_best_place.cc states them; off by default, not yet in
-  // MapConfig nor in ToProto): the floor on the best place's SVM vote
-  // Σ_j w_j η_j (in [0, 1]; 0: off) and the band veto (the best band, with
-  // band_fraction of D's frames inside, must be the best place's).
+  // (place_memory_best_place.cc; off by default, not in MapConfig nor
+  // ToProto): the SVM vote Σ_j w_j η_j (in [0, 1]; 0: off) a place the
+  // observing robot contributed to needs, and the band veto (the best band,
+  // with band_fraction of D's frames inside, must be the best place's).
   double min_svm_votes = 0.0;
   bool band_veto = false;
   // Shift-tolerant ρ (core/shifted_correlation.h): values per column of the

@@ -4,12 +4,16 @@
 // Evidence checks (PlaceMemoryOptions::min_svm_votes, band_veto; off by
 // default). A place rules 1-2 accept is still declined (learned: a
 // duplicate, never a merge) when
-//   * its SVM's vote Σ_j w_j η_j is below min_svm_votes: g = ρ + η, and a
-//     g just above τ_r from ρ alone means no frame of D falls inside the
-//     place's learned distribution. Why: every false merge of the map
-//     defaults across a sideways shift plus a change of light on the report
-//     pairs had g = ρ in 0.953-0.958 with η = 0 (EVALUATION.md, "Evidence
-//     checks");
+//   * b is a place the observing robot itself contributed to (Observe's
+//     robot_id; Recognize has none) and its SVM's vote Σ_j w_j η_j is below
+//     min_svm_votes: g = ρ + η, and a g just above τ_r from ρ alone means no
+//     frame of D falls inside b's learned distribution. The robot's own
+//     earlier places share its light, so ρ alone aliases: every false merge
+//     of the map defaults across a sideways shift plus a change of light
+//     that was traced was a place the same walk had learned 20-100 frames
+//     before, at g = ρ 0.953-0.959 with η = 0 (EVALUATION.md, "Evidence
+//     checks"). A floor on every place would cost the true recognitions
+//     across a viewpoint shift, whose η is often 0 too;
 //   * with band_veto, the best band (the band rule's alignment, the same
 //     compared places and band_fraction) lies in another place than b: the
 //     place mean matched, the frames in their order did not.
@@ -99,7 +103,9 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
   // D's frames, and D's frames must line up best with b's. The band rule
   // when they decline.
   bool accept = best_score > threshold && best_score - runner_up >= margin;
-  if (accept && best_score - best_correlation < options_.min_svm_votes) {
+  const std::vector<std::string>& contributors = places_[best].robot_ids;
+  if (accept && best_score - best_correlation < options_.min_svm_votes && !query.robot_id.empty() &&
+      std::find(contributors.begin(), contributors.end(), query.robot_id) != contributors.end()) {
     accept = false;
     out.evidence_declined = true;
   }

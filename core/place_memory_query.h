@@ -4,6 +4,7 @@
 #ifndef TOPOS_CORE_PLACE_MEMORY_QUERY_H_
 #define TOPOS_CORE_PLACE_MEMORY_QUERY_H_
 
+#include <string_view>
 #include <vector>
 
 #include "Eigen/Core"
@@ -28,6 +29,9 @@ struct PlaceMemory::Query {
   Eigen::MatrixXd scaled;
   float min_value = 0.0f;
   float max_value = 0.0f;
+  // The observing robot (Observe; empty for Recognize): min_svm_votes
+  // applies to the places it contributed to.
+  std::string_view robot_id;
 };
 
 // 0, 1, ..., count - 1: the frames of a whole place.

@@ -1,7 +1,8 @@
 // kBestPlace's evidence checks (core/place_memory.h, "Evidence checks"): a
-// place rules 1-2 accept is still declined when its SVM's vote (the η part
-// of g) is below min_svm_votes, or, with band_veto, when the detected
-// place's frames line up best with another compared place's frames.
+// place rules 1-2 accept is still declined when it is a place the observing
+// robot contributed to and its SVM's vote (the η part of g) is below
+// min_svm_votes, or, with band_veto, when the detected place's frames line
+// up best with another compared place's frames.
 // Hand-made 64-value frames: pseudo-random views; with γ = 1000 no query
 // frame gets an SVM vote, so g is the place mean's ρ alone.
 #include <cstdint>
@@ -110,33 +111,44 @@ TEST(EvidenceChecksTest, OffByDefaultRulesOneAndTwoDecide) {
   EXPECT_GT(r->best_score - r->runner_up_score, 0.05);
 }
 
-TEST(EvidenceChecksTest, VoteFloorDeclinesAViewNoSvmAccepts) {
+TEST(EvidenceChecksTest, VoteFloorDeclinesTheRobotsOwnPlaceByViewAlone) {
   PlaceMemoryOptions o = Options();
   o.min_svm_votes = 0.01;  // γ = 1000: no frame gets a vote
+  // Another robot, or no robot (Recognize): rules 1-2 decide.
   absl::StatusOr<Recognition> r = Map(o).Recognize(ReverseWalk());
   ASSERT_TRUE(r.ok()) << r.status();
-  EXPECT_FALSE(r->recognized);
-  EXPECT_TRUE(r->evidence_declined);
-  EXPECT_EQ(r->best_place_id, 2u);
-  EXPECT_GT(r->best_score, o.recognition_threshold);  // rules 1-2 alone accept
+  EXPECT_TRUE(r->recognized);
+  PlaceMemory m = Map(o);
+  absl::StatusOr<Decision> d = m.Observe(ReverseWalk(), "night");
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kRecognized);
+  EXPECT_EQ(d->place_id, 2u);
+  EXPECT_FALSE(d->recognition.evidence_declined);
+  // The robot that learned place 2: its own place by ρ alone is declined.
+  m = Map(o);
+  d = m.Observe(ReverseWalk(), "learner");
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kLearned);
+  EXPECT_TRUE(d->recognition.evidence_declined);
+  EXPECT_EQ(d->recognition.best_place_id, 2u);
+  EXPECT_GT(d->recognition.best_score, o.recognition_threshold);  // rules 1-2 alone accept
 
   // With a usable γ, B's own frames get B's votes and pass the floor.
   o = Options();
   o.svm = OneClassSvmParams();
-  PlaceMemory m = Map(o);
   std::vector<std::vector<float>> frames;
   for (int f = 0; f < kFrames; ++f) frames.push_back(V(f));
-  r = m.Recognize(Place(frames, 60000));
-  ASSERT_TRUE(r.ok()) << r.status();
-  ASSERT_TRUE(r->recognized);
-  const double votes = r->best_score - r->best_correlation;
-  ASSERT_GT(votes, 0.1);
-  o.min_svm_votes = 0.1;
   r = Map(o).Recognize(Place(frames, 60000));
   ASSERT_TRUE(r.ok()) << r.status();
-  EXPECT_TRUE(r->recognized);
-  EXPECT_EQ(r->place_id, 2u);
-  EXPECT_FALSE(r->evidence_declined);
+  ASSERT_TRUE(r->recognized);
+  ASSERT_GT(r->best_score - r->best_correlation, 0.1);
+  o.min_svm_votes = 0.1;
+  m = Map(o);
+  d = m.Observe(Place(frames, 60000), "learner");
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kRecognized);
+  EXPECT_EQ(d->place_id, 2u);
+  EXPECT_FALSE(d->recognition.evidence_declined);
 }
 
 TEST(EvidenceChecksTest, BandVetoDeclinesFramesThatAlignWithAnotherPlace) {
