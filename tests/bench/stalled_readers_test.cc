@@ -20,6 +20,7 @@
 #include "bench/lib/spawned_server.h"
 #include "gtest/gtest.h"
 #include "tests/scripting/server_process.h"
+#include "tests/support/sanitizers.h"
 #include "tests/support/test_data.h"
 
 namespace topos::bench {
@@ -35,6 +36,10 @@ constexpr int64_t kBoundPerStreamKb = 6 << 10;
 TEST(StalledReadersTest, EachStalledStreamCostsTheServerABoundedAmountOfMemory) {
   if (::access(ServerBinaryPath().c_str(), X_OK) != 0) {
     GTEST_SKIP() << ServerBinaryPath() << " is not built; build the topos-server target";
+  }
+  if (::topos::testing::kSanitizedBuild) {
+    GTEST_SKIP() << "an RSS bound measures the sanitizer's allocator (redzones, quarantine), "
+                    "not the server";
   }
   ScratchDir dir;
   auto server =
