@@ -26,6 +26,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -251,6 +252,18 @@ struct Walk {
   uint64_t acknowledged = 0;
 };
 
+// The worker processes of nginx's master `master` (Linux's
+// /proc/PID/task/PID/children): after a reload the old workers finish their
+// connections and exit; until then they may still accept new connections
+// and route them by the old configuration.
+std::set<std::string> NginxWorkers(pid_t master) {
+  const std::string pid = std::to_string(master);
+  std::ifstream in("/proc/" + pid + "/task/" + pid + "/children");
+  std::set<std::string> workers;
+  for (std::string worker; in >> worker;) workers.insert(worker);
+  return workers;
+}
+
 Walk WalkThroughProxy(const std::string& proxy, const std::string& id, const std::string& robot,
                       uint64_t first, std::chrono::milliseconds reconnect_budget,
                       std::function<void()> midway = nullptr) {
@@ -439,6 +452,7 @@ TEST_F(MapProxyTest, MovedMapIsServedFromItsNewServerWithEveryPlace) {
   // Pin, reload, then delete the source: the proxy now reaches the copy.
   std::ofstream(scratch_.path() / "nginx" / "topos-pins.conf")
       << maps_[0] << " topos_" << to << ";\n";
+  const std::set<std::string> old_workers = NginxWorkers(proxy_pid_);
   ASSERT_EQ(kill(proxy_pid_, SIGHUP), 0);
   {
     auto stub =
@@ -458,6 +472,19 @@ TEST_F(MapProxyTest, MovedMapIsServedFromItsNewServerWithEveryPlace) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   ASSERT_TRUE(status.ok()) << status.error_message();
+  // A worker still on the old pin would send the walk's GetOrCreateMap to the
+  // source, which recreates the map there (seen once in CI: the copy then
+  // got none of the walk's frames). Go on once every old worker is gone.
+  auto old_worker_left = [&] {
+    for (const std::string& worker : NginxWorkers(proxy_pid_)) {
+      if (old_workers.count(worker) > 0) return true;
+    }
+    return false;
+  };
+  for (int i = 0; i < 200 && old_worker_left(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_FALSE(old_worker_left()) << "nginx's old workers did not exit after the reload";
   EXPECT_EQ(proxied.place_count(), before.place_count());
   EXPECT_EQ(Holders(maps_[0]), std::vector<int>{to});
 
