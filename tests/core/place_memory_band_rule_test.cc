@@ -15,54 +15,26 @@
 
 #include "core/place_memory.h"
 #include "gtest/gtest.h"
+#include "tests/support/random_views.h"
 #include "topos/v1/memory_state.pb.h"
 
 namespace topos {
 namespace {
 
-constexpr int kDim = 64;
+constexpr int kDim = testing::kRandomViewLength;
 constexpr int kFramesPerPlace = 6;
 
-uint64_t SplitMix(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
-// A pseudo-random view in [1, 2) per key.
-std::vector<float> View(uint64_t key) {
-  std::vector<float> v(kDim);
-  for (int i = 0; i < kDim; ++i) {
-    v[i] = 1.0f + static_cast<float>(SplitMix(key * 1000003 + i) >> 40) / 16777216.0f;
-  }
-  return v;
-}
-
-// alpha a + (1 - alpha) noise: ρ with a ≈ alpha / sqrt(alpha² + (1 - alpha)²).
+// The shared random views (tests/support/random_views.h) under this file's names.
+std::vector<float> View(uint64_t key) { return testing::RandomView(key); }
 std::vector<float> Mix(const std::vector<float>& a, uint64_t noise_key, float alpha) {
-  const std::vector<float> n = View(noise_key);
-  std::vector<float> q(kDim);
-  for (int i = 0; i < kDim; ++i) q[i] = alpha * a[i] + (1.0f - alpha) * n[i];
-  return q;
+  return testing::MixWithNoise(a, noise_key, alpha);
 }
 
 // The learned frame f of place p (ids 1-4: A, B, C, E along one route).
 std::vector<float> LearnedFrame(int p, int f) { return View(100 * p + f); }
 
 DetectedPlace Place(const std::vector<std::vector<float>>& frames, uint64_t first_id) {
-  DetectedPlace d;
-  Subplace s;
-  d.mean.assign(kDim, 0.0f);
-  for (size_t f = 0; f < frames.size(); ++f) {
-    d.frame_ids.push_back(first_id + f);
-    d.descriptors.push_back(frames[f]);
-    s.members.push_back(static_cast<int>(f));
-    for (int i = 0; i < kDim; ++i) d.mean[i] += frames[f][i] / static_cast<float>(frames.size());
-  }
-  s.mean = d.mean;
-  d.subplaces.push_back(s);
-  return d;
+  return testing::PlaceOfFrames(frames, first_id);
 }
 
 PlaceMemoryOptions Options() {
