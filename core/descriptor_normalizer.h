@@ -4,7 +4,7 @@
 //
 // Why: the raw descriptor is log1p of harmonic energies; the DC harmonic
 // dominates every intensity block, so χ² between different places is tiny
-// and retrieval is decided by the hue block (EVALUATION.md, "Findings").
+// and retrieval is decided by the hue block (docs/evaluation/tuning-experiments.md).
 // Standardising each dimension by its spread over the reference frames gives
 // every harmonic an equal say; Euclidean or cosine distance then compares the
 // standardised vectors.

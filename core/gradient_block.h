@@ -19,9 +19,9 @@
 // blocks), each block L2-Hys normalised (clipped at 0.2, renormalised).
 // 7 * 3 * 4 * 9 = 756 values in [0, 1], finite and >= 0 like the bubbles.
 //
-// The sizes were chosen on a retrieval proxy (EVALUATION.md, "Gradient
-// block"): 16-pixel cells on a 128-pixel width retrieved as well as 8-pixel
-// cells (R@1 0.64 vs 0.63 on GardensPoint day -> night, cosine, no
+// The sizes were chosen on a retrieval proxy (EVALUATION.md, "How the
+// gradient block was found"): 16-pixel cells on a 128-pixel width
+// retrieved as well as 8-pixel cells (R@1 0.64 vs 0.63 on GardensPoint day -> night, cosine, no
 // illumination method) at a fifth of the length (756 vs 3780 values).
 //
 // Thread-safety: immutable after construction; Compute() is const and may

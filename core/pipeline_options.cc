@@ -60,7 +60,7 @@ PipelineOptions ThesisPipelineOptions() {
 }
 
 // Chosen on GardensPoint day_right -> night_right and checked on the
-// synthetic site (EVALUATION.md, "Map defaults"), measured 2026-12-14; the
+// synthetic site (docs/evaluation/pre-issue-9-defaults.md), measured 2026-12-14; the
 // reasons are the ones below, not the best cell of a table.
 PipelineOptions DefaultPipelineOptions() {
   PipelineOptions o;
@@ -140,7 +140,7 @@ PipelineOptions DefaultPipelineOptions() {
   // and a two-thirds frame vote recognised more by night and by day at
   // precision >= 0.95 in every group, but on the report pairs it added
   // three false merges 0.5-0.7 m to the side (precision 0.96 -> 0.88;
-  // EVALUATION.md, "The path rule"). A map that wants the night recall can
+  // docs/evaluation/path-rule.md). A map that wants the night recall can
   // set it.
   // The band rule (MapConfig memory.band_threshold: sequence-verified
   // recognition) stays off too: the validation pairs chose τ_band 0.5, a
@@ -148,8 +148,8 @@ PipelineOptions DefaultPipelineOptions() {
   // on the synthetic sunny pairs: 14 false of 22 at 0.1), and on the report
   // pairs, old and fresh (sim seeds 21-28), it added 12 true recognitions
   // and no false merge, but two report groups stay below precision 0.95
-  // through rules 1-2's own false merges across light (EVALUATION.md, "The
-  // band rule"), the bar set for a new default.
+  // through rules 1-2's own false merges across light (docs/evaluation/
+  // band-rule.md), the bar set for a new default.
   o.DeriveLengths();
   return o;
 }

@@ -11,9 +11,10 @@
 //     earlier places share its light, so ρ alone aliases: every false merge
 //     of the map defaults across a sideways shift plus a change of light
 //     that was traced was a place the same walk had learned 20-100 frames
-//     before, at g = ρ 0.953-0.959 with η = 0 (EVALUATION.md, "Evidence
-//     checks"). A floor on every place would cost the true recognitions
-//     across a viewpoint shift, whose η is often 0 too;
+//     before, at g = ρ 0.953-0.959 with η = 0
+//     (docs/evaluation/evidence-checks.md). A floor on every place would
+//     cost the true recognitions across a viewpoint shift, whose η is often
+//     0 too;
 //   * with band_veto, the best band (the band rule's alignment, the same
 //     compared places and band_fraction) lies in another place than b: the
 //     place mean matched, the frames in their order did not.

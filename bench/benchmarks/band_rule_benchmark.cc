@@ -1,7 +1,7 @@
 // The cost of kBestPlace's band rule (core/place_memory.h): Recognize with
 // the map defaults' memory options, the rule off (band = 0) and on
-// (band = 1, τ_band 0.5, margin 0.25, half the frames: EVALUATION.md, "The
-// band rule"), on a route of N learned places of 15 frames (the view-change
+// (band = 1, τ_band 0.5, margin 0.25, half the frames: docs/evaluation/
+// band-rule.md), on a route of N learned places of 15 frames (the view-change
 // detector's median) of the map defaults' 756-value place view, learned in
 // order so consecutive places are linked. Queries are 15 noisy frames of a
 // learned place (ρ ≈ 0.77 with their counterparts, like a night revisit) and

@@ -168,7 +168,7 @@ absl::StatusOr<ReplayResult> ReplayMemory(const std::vector<DetectedTraversal>& 
                                               record.frames, prior_of_place[d.place_id]);
       }
       // A trace of every revisit decision for diagnosing false merges
-      // (EVALUATION.md, "Evidence checks"): g, its ρ part, the runner-up, the
+      // (docs/evaluation/evidence-checks.md): g, its ρ part, the runner-up, the
       // band (with band_veto or the band rule) and the best place's frames.
       if (std::getenv("TOPOS_DEBUG_DECISIONS") != nullptr) {
         const Recognition& r = d.recognition;

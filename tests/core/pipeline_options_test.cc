@@ -1,5 +1,5 @@
 // The documented values of both presets (core/pipeline_options.cc,
-// EVALUATION.md "Map defaults and why", the original ROS code's launch
+// docs/evaluation/pre-issue-9-defaults.md, the original ROS code's launch
 // files), stated
 // here as numbers: a change of a default must change this test and the
 // documents with it, never silently. The map defaults are issue 9's
@@ -47,7 +47,7 @@ TEST(PipelineDefaultsTest, MapDefaultsAreTheDocumentedValues) {
   EXPECT_EQ(o.memory.view_column_length, 108);
   EXPECT_EQ(o.memory.max_column_shift, 1);
   EXPECT_DOUBLE_EQ(o.memory.recognition_threshold, 0.95);
-  // The path rule: off (EVALUATION.md, "The path rule").
+  // The path rule: off (docs/evaluation/path-rule.md).
   EXPECT_FALSE(o.memory.path_rule());
 }
 
