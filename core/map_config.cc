@@ -168,6 +168,15 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
   if (mem.has_band_threshold()) m.band_threshold = mem.band_threshold();
   if (mem.has_band_margin()) m.band_margin = mem.band_margin();
   if (mem.has_band_fraction()) m.band_fraction = mem.band_fraction();
+  if (mem.has_min_own_place_svm_votes()) {
+    const double votes = mem.min_own_place_svm_votes();
+    if (!(votes >= 0.0 && votes <= 1.0)) {
+      return InvalidField("map.config.memory.min_own_place_svm_votes",
+                          absl::StrCat("map.config.memory.min_own_place_svm_votes = ", votes,
+                                       " is not in [0, 1]"));
+    }
+    m.min_own_place_svm_votes = votes;
+  }
   if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
   if (absl::Status s = settings.Validate(); !s.ok()) return Section(s, "map.config");
   return settings;
@@ -195,6 +204,10 @@ absl::StatusOr<PipelineOptions> ResolveStoredMapConfig(const topos::v1::MapConfi
   }
   if (!config.memory().has_band_threshold()) {
     old.mutable_memory()->set_band_threshold(std::numeric_limits<double>::infinity());
+  }
+  // The own-place floor: off, so a map made before it keeps its decisions.
+  if (!config.memory().has_min_own_place_svm_votes()) {
+    old.mutable_memory()->set_min_own_place_svm_votes(0.0);
   }
   return ResolveMapConfig(old);
 }
@@ -248,6 +261,7 @@ topos::v1::MapConfig ResolvedConfig(const PipelineOptions& settings) {
   mem->set_sequence_hops(m.sequence_hops);
   mem->set_view_column_length(m.view_column_length);
   mem->set_max_column_shift(m.max_column_shift);
+  mem->set_min_own_place_svm_votes(m.min_own_place_svm_votes);
   if (std::isfinite(m.path_threshold)) {
     mem->set_path_threshold(m.path_threshold);
     mem->set_path_length(m.path_length);

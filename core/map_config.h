@@ -27,7 +27,11 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
 // ResolveMapConfig for a config that ResolvedConfig wrote (a stored map, an
 // exported archive): such a config without descriptor_config.gradient_block
 // was stored before the block existed, so it means the bubbles alone (the
-// map default for a new map is the opposite).
+// map default for a new map is the opposite). Likewise every later field:
+// a stored config without it means what the code did before the field
+// existed (the coherency detector, the tree walk, rigid ρ, the path and
+// band rules off, no floor on the robot's own places), never today's map
+// default, so a stored map's decisions do not change under it.
 absl::StatusOr<PipelineOptions> ResolveStoredMapConfig(const topos::v1::MapConfig& config);
 
 // The config with every field set to the value `options` use, so a stored

@@ -150,6 +150,16 @@ PipelineOptions DefaultPipelineOptions() {
   // and no false merge, but two report groups stay below precision 0.95
   // through rules 1-2's own false merges across light (docs/evaluation/
   // band-rule.md), the bar set for a new default.
+  // A place the observing robot itself learned is recognised only with
+  // some SVM vote (Σ_j w_j η_j >= 0.01), not by ρ alone: every traced false
+  // merge across a sideways shift plus a change of light was the robot's
+  // own place from 20-100 frames earlier, in the same light, at g = ρ just
+  // above τ_r with η = 0. On the validation pairs 0.01 and 0.1 removed the
+  // two false merges of aside + light v2 and no true recognition (the
+  // smallest chosen); on fresh report sites 31-38 false merges 5 -> 2, true
+  // 114 -> 114 (docs/evaluation/evidence-checks.md). A floor on every place
+  // cost two thirds of the true recognitions to the side.
+  o.memory.min_own_place_svm_votes = 0.01;
   o.DeriveLengths();
   return o;
 }

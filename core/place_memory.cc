@@ -108,8 +108,8 @@ absl::Status PlaceMemoryOptions::Validate() const {
   if (!(band_fraction > 0.0 && band_fraction <= 1.0)) {
     return absl::InvalidArgumentError("band_fraction must be in (0, 1]");
   }
-  if (!(min_svm_votes >= 0.0 && min_svm_votes <= 1.0)) {
-    return absl::InvalidArgumentError("min_svm_votes must be in [0, 1]");
+  if (!(min_own_place_svm_votes >= 0.0 && min_own_place_svm_votes <= 1.0)) {
+    return absl::InvalidArgumentError("min_own_place_svm_votes must be in [0, 1]");
   }
   if (path_length < 1) {
     return absl::InvalidArgumentError(absl::StrCat("path_length must be >= 1, got ", path_length));

@@ -198,11 +198,13 @@ struct PlaceMemoryOptions {
   double band_margin = 0.0;
   double band_fraction = 0.5;
   // kBestPlace's evidence checks on a recognition by rules 1-2
-  // (place_memory_best_place.cc; off by default, not in MapConfig nor
-  // ToProto): the SVM vote Σ_j w_j η_j (in [0, 1]; 0: off) a place the
-  // observing robot contributed to needs, and the band veto (the best band,
-  // with band_fraction of D's frames inside, must be the best place's).
-  double min_svm_votes = 0.0;
+  // (place_memory_best_place.cc): the SVM vote Σ_j w_j η_j (in [0, 1]; 0:
+  // off, this struct's default; the map default is 0.01, MapConfig
+  // memory.min_own_place_svm_votes) a place the observing robot contributed
+  // to needs — applied in Observe only, Recognize has no robot — and the
+  // band veto (the best band, with band_fraction of D's frames inside, must
+  // be the best place's; off, not in MapConfig).
+  double min_own_place_svm_votes = 0.0;
   bool band_veto = false;
   // Shift-tolerant ρ (core/shifted_correlation.h): values per column of the
   // place view and the largest shift in columns. 0 / 0 = the thesis's rigid

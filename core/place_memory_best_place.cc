@@ -1,17 +1,17 @@
 // PlaceMemory's kBestPlace recognition rule and the topological links
 // (core/place_memory.h states the rules).
 //
-// Evidence checks (PlaceMemoryOptions::min_svm_votes, band_veto; off by
-// default). A place rules 1-2 accept is still declined (learned: a
-// duplicate, never a merge) when
+// Evidence checks (PlaceMemoryOptions::min_own_place_svm_votes, off in the
+// struct and 0.01 in the map defaults; band_veto, off). A place rules 1-2
+// accept is still declined (learned: a duplicate, never a merge) when
 //   * b is a place the observing robot itself contributed to (Observe's
 //     robot_id; Recognize has none) and its SVM's vote Σ_j w_j η_j is below
-//     min_svm_votes: g = ρ + η, and a g just above τ_r from ρ alone means no
-//     frame of D falls inside b's learned distribution. The robot's own
-//     earlier places share its light, so ρ alone aliases: every false merge
-//     of the map defaults across a sideways shift plus a change of light
-//     that was traced was a place the same walk had learned 20-100 frames
-//     before, at g = ρ 0.953-0.959 with η = 0
+//     min_own_place_svm_votes: g = ρ + η, and a g just above τ_r from ρ
+//     alone means no frame of D falls inside b's learned distribution. The
+//     robot's own earlier places share its light, so ρ alone aliases: every
+//     false merge of the map defaults across a sideways shift plus a change
+//     of light that was traced was a place the same walk had learned
+//     20-100 frames before, at g = ρ 0.953-0.959 with η = 0
 //     (docs/evaluation/evidence-checks.md). A floor on every place would
 //     cost the true recognitions across a viewpoint shift, whose η is often
 //     0 too;
@@ -105,7 +105,8 @@ Recognition PlaceMemory::BestPlace(const Query& query, const ObserveContext& con
   // when they decline.
   bool accept = best_score > threshold && best_score - runner_up >= margin;
   const std::vector<std::string>& contributors = places_[best].robot_ids;
-  if (accept && best_score - best_correlation < options_.min_svm_votes && !query.robot_id.empty() &&
+  if (accept && best_score - best_correlation < options_.min_own_place_svm_votes &&
+      !query.robot_id.empty() &&
       std::find(contributors.begin(), contributors.end(), query.robot_id) != contributors.end()) {
     accept = false;
     out.evidence_declined = true;

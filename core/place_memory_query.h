@@ -29,8 +29,8 @@ struct PlaceMemory::Query {
   Eigen::MatrixXd scaled;
   float min_value = 0.0f;
   float max_value = 0.0f;
-  // The observing robot (Observe; empty for Recognize): min_svm_votes
-  // applies to the places it contributed to.
+  // The observing robot (Observe; empty for Recognize):
+  // min_own_place_svm_votes applies to the places it contributed to.
   std::string_view robot_id;
 };
 

@@ -83,6 +83,9 @@ void OptionsToProto(const PlaceMemoryOptions& o, topos::v1::PlaceMemoryOptionsSt
     out->set_band_margin(o.band_margin);
     out->set_band_fraction(o.band_fraction);
   }
+  // 0 (off) is absent on the wire, so memories without the floor keep their
+  // bytes; a restored memory keeps the floor its map was made with.
+  out->set_min_own_place_svm_votes(o.min_own_place_svm_votes);
 }
 
 PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in) {
@@ -117,6 +120,7 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
     o.band_margin = in.band_margin();
     o.band_fraction = in.band_fraction();
   }
+  o.min_own_place_svm_votes = in.min_own_place_svm_votes();
   return o;
 }
 

@@ -393,7 +393,7 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
   } else if (name == "band_fraction") {
     c->memory.band_fraction = value;
   } else if (name == "min_votes") {
-    c->memory.min_svm_votes = value;
+    c->memory.min_own_place_svm_votes = value;
   } else if (name == "band_veto") {
     TOPOS_RETURN_IF_ERROR(need_int());
     c->memory.band_veto = as_int != 0;

@@ -4,7 +4,9 @@
 #include "core/map_config.h"
 
 #include <cmath>
+#include <limits>
 
+#include "base/field_status.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -180,6 +182,52 @@ TEST(MapConfigTest, BandRuleIsStoredWhenOnAndBadValuesNameTheField) {
     EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << b.field;
     EXPECT_NE(r.status().message().find(b.field), std::string_view::npos) << r.status();
     EXPECT_NE(r.status().message().find("map.config.memory"), std::string_view::npos) << r.status();
+  }
+}
+
+// The floor on the robot's own places: the map default for a new map
+// (docs/evaluation/evidence-checks.md: 0.01), always stored, and off for a
+// stored config made before the field existed, so that map's decisions stay
+// what they were.
+TEST(MapConfigTest, OwnPlaceFloorIsTheDefaultForNewMapsAndOffForOldOnes) {
+  absl::StatusOr<PipelineOptions> fresh = ResolveMapConfig(topos::v1::MapConfig());
+  ASSERT_TRUE(fresh.ok()) << fresh.status();
+  EXPECT_DOUBLE_EQ(fresh->memory.min_own_place_svm_votes, 0.01);
+  const topos::v1::MapConfig resolved = ResolvedConfig(*fresh);
+  ASSERT_TRUE(resolved.memory().has_min_own_place_svm_votes());
+  EXPECT_DOUBLE_EQ(resolved.memory().min_own_place_svm_votes(), 0.01);
+  absl::StatusOr<PipelineOptions> again = ResolveStoredMapConfig(resolved);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_DOUBLE_EQ(again->memory.min_own_place_svm_votes, 0.01);
+
+  // A config stored before the field: every other field set, this one not.
+  topos::v1::MapConfig old = resolved;
+  old.mutable_memory()->clear_min_own_place_svm_votes();
+  absl::StatusOr<PipelineOptions> stored = ResolveStoredMapConfig(old);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_EQ(stored->memory.min_own_place_svm_votes, 0.0);
+  EXPECT_EQ(ResolvedConfig(*stored).memory().min_own_place_svm_votes(), 0.0);
+
+  topos::v1::MapConfig chosen;
+  chosen.mutable_memory()->set_min_own_place_svm_votes(0.25);
+  absl::StatusOr<PipelineOptions> set = ResolveMapConfig(chosen);
+  ASSERT_TRUE(set.ok()) << set.status();
+  EXPECT_EQ(set->memory.min_own_place_svm_votes, 0.25);
+  chosen.mutable_memory()->set_min_own_place_svm_votes(0.0);
+  set = ResolveMapConfig(chosen);
+  ASSERT_TRUE(set.ok()) << set.status();
+  EXPECT_EQ(set->memory.min_own_place_svm_votes, 0.0);
+}
+
+TEST(MapConfigTest, OwnPlaceFloorOutOfRangeNamesTheField) {
+  for (double bad : {-0.01, 1.5, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    topos::v1::MapConfig config;
+    config.mutable_memory()->set_min_own_place_svm_votes(bad);
+    absl::StatusOr<PipelineOptions> r = ResolveMapConfig(config);
+    ASSERT_TRUE(absl::IsInvalidArgument(r.status())) << bad;
+    EXPECT_EQ(FieldOf(r.status()), "map.config.memory.min_own_place_svm_votes") << r.status();
+    EXPECT_THAT(std::string(r.status().message()), HasSubstr("[0, 1]"));
+    EXPECT_TRUE(absl::IsInvalidArgument(ResolveStoredMapConfig(config).status())) << bad;
   }
 }
 

@@ -49,6 +49,11 @@ TEST(PipelineDefaultsTest, MapDefaultsAreTheDocumentedValues) {
   EXPECT_DOUBLE_EQ(o.memory.recognition_threshold, 0.95);
   // The path rule: off (docs/evaluation/path-rule.md).
   EXPECT_FALSE(o.memory.path_rule());
+  // The SVM-vote floor on the robot's own places: 0.01, chosen on the
+  // validation pairs (docs/evaluation/evidence-checks.md).
+  EXPECT_DOUBLE_EQ(o.memory.min_own_place_svm_votes, 0.01);
+  EXPECT_FALSE(o.memory.band_rule());
+  EXPECT_FALSE(o.memory.band_veto);
 }
 
 TEST(PipelineDefaultsTest, ThesisPresetIsTheFreiburgAdaptiveGammaLaunch) {

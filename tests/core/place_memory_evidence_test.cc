@@ -1,8 +1,8 @@
 // kBestPlace's evidence checks (core/place_memory.h, "Evidence checks"): a
 // place rules 1-2 accept is still declined when it is a place the observing
 // robot contributed to and its SVM's vote (the η part of g) is below
-// min_svm_votes, or, with band_veto, when the detected place's frames line
-// up best with another compared place's frames.
+// min_own_place_svm_votes, or, with band_veto, when the detected place's
+// frames line up best with another compared place's frames.
 // Hand-made 64-value frames: pseudo-random views; with γ = 1000 no query
 // frame gets an SVM vote, so g is the place mean's ρ alone.
 #include <cstdint>
@@ -70,7 +70,7 @@ DetectedPlace ReverseWalk() {
 
 TEST(EvidenceChecksTest, OffByDefaultRulesOneAndTwoDecide) {
   const PlaceMemoryOptions o = Options();
-  EXPECT_EQ(o.min_svm_votes, 0.0);
+  EXPECT_EQ(o.min_own_place_svm_votes, 0.0);
   EXPECT_FALSE(o.band_veto);
   PlaceMemory m = Map(o);
   absl::StatusOr<Recognition> r = m.Recognize(ReverseWalk());
@@ -85,7 +85,7 @@ TEST(EvidenceChecksTest, OffByDefaultRulesOneAndTwoDecide) {
 
 TEST(EvidenceChecksTest, VoteFloorDeclinesTheRobotsOwnPlaceByViewAlone) {
   PlaceMemoryOptions o = Options();
-  o.min_svm_votes = 0.01;  // γ = 1000: no frame gets a vote
+  o.min_own_place_svm_votes = 0.01;  // γ = 1000: no frame gets a vote
   // Another robot, or no robot (Recognize): rules 1-2 decide.
   absl::StatusOr<Recognition> r = Map(o).Recognize(ReverseWalk());
   ASSERT_TRUE(r.ok()) << r.status();
@@ -114,7 +114,7 @@ TEST(EvidenceChecksTest, VoteFloorDeclinesTheRobotsOwnPlaceByViewAlone) {
   ASSERT_TRUE(r.ok()) << r.status();
   ASSERT_TRUE(r->recognized);
   ASSERT_GT(r->best_score - r->best_correlation, 0.1);
-  o.min_svm_votes = 0.1;
+  o.min_own_place_svm_votes = 0.1;
   m = Map(o);
   d = m.Observe(Place(frames, 60000), "learner");
   ASSERT_TRUE(d.ok()) << d.status();
@@ -149,13 +149,39 @@ TEST(EvidenceChecksTest, BandVetoDeclinesFramesThatAlignWithAnotherPlace) {
   EXPECT_FALSE(r->evidence_declined);
 }
 
+// The floor is part of the stored memory state (the server restores a map's
+// memory from it, not from the config): a restored memory keeps it, and a
+// state saved before the field existed has it off.
+TEST(EvidenceChecksTest, FloorSurvivesTheStateAndOldStateIsOff) {
+  PlaceMemoryOptions o = Options();
+  o.min_own_place_svm_votes = 0.01;
+  const PlaceMemory m = Map(o);
+  absl::StatusOr<PlaceMemory> restored = PlaceMemory::FromProto(m.ToProto());
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ(restored->options().min_own_place_svm_votes, 0.01);
+  absl::StatusOr<Decision> d = restored->Observe(ReverseWalk(), "learner");
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kLearned);
+  EXPECT_TRUE(d->recognition.evidence_declined);
+
+  topos::v1::MemoryState old = m.ToProto();
+  old.mutable_options()->clear_min_own_place_svm_votes();
+  restored = PlaceMemory::FromProto(old);
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ(restored->options().min_own_place_svm_votes, 0.0);
+  d = restored->Observe(ReverseWalk(), "learner");
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->kind, DecisionKind::kRecognized);
+  EXPECT_EQ(d->place_id, 2u);
+}
+
 TEST(EvidenceChecksTest, BadFloorIsInvalid) {
   PlaceMemoryOptions o = Options();
   for (double bad : {-0.1, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
-    o.min_svm_votes = bad;
+    o.min_own_place_svm_votes = bad;
     EXPECT_FALSE(PlaceMemory::Create(o).ok()) << bad;
   }
-  o.min_svm_votes = 0.3;
+  o.min_own_place_svm_votes = 0.3;
   EXPECT_TRUE(PlaceMemory::Create(o).ok());
 }
 

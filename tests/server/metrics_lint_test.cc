@@ -134,6 +134,9 @@ TEST(MetricsEndpointTest, ScrapedMetricsFollowPrometheusConventions) {
   // frame incoherent, and every status should show up here.
   topos::v1::MapConfig config;
   config.mutable_memory()->set_recognition_threshold(0.3);
+  // The revisit is robot-m's own place 0, which its SVMs do not vote for
+  // (η < 0.01 on these synthetic frames): no floor on the robot's own places.
+  config.mutable_memory()->set_min_own_place_svm_votes(0.0);
   config.mutable_detector()->set_segmentation(topos::v1::SEGMENTATION_COHERENCY);
   const topos::v1::Map map = CreateTestMap(stub.get(), "metrics", config);
   std::vector<topos::v1::Frame> frames =
