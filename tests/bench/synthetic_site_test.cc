@@ -1,6 +1,7 @@
 #include "bench/lib/synthetic_site.h"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -252,6 +253,56 @@ TEST(SyntheticSiteTest, WritesFramesAndLabels) {
   std::getline(csv, first);
   EXPECT_EQ(header, "frame,index,place_label,x,y,heading");
   EXPECT_EQ(first.rfind("frame_00000.png,0,room_0,", 0), 0u) << first;
+}
+
+// The evaluation suite's pairs (bench/suite/issue9.suite) and EVALUATION.md's
+// figures were measured on topos-sim's default rendering: options added
+// later (such as exposure) must leave it byte for byte as it was. FNV-1a 64
+// digests of three full-size frames per condition of seed 1, taken before
+// the exposure option existed (Debian 12's compiler and libm).
+uint64_t Fnv1a(const cv::Mat& frame) {
+  uint64_t h = 1469598103934665603ull;
+  for (int r = 0; r < frame.rows; ++r) {
+    const uint8_t* row = frame.ptr<uint8_t>(r);
+    for (size_t i = 0; i < frame.cols * frame.elemSize(); ++i) {
+      h = (h ^ row[i]) * 1099511628211ull;
+    }
+  }
+  return h;
+}
+
+TEST(SyntheticSiteTest, DefaultRenderingIsUnchanged) {
+  struct Case {
+    LightingCondition condition;
+    double lateral_offset_m;
+    uint64_t digests[3];  // frames 0, 99, 199
+  };
+  const Case cases[] = {
+      {LightingCondition::kCloudy,
+       -0.25,
+       {0xd6a6303522a6c60ull, 0xd4ba285ef07a9036ull, 0x9bef8fbca0888356ull}},
+      {LightingCondition::kSunny,
+       0.25,
+       {0xe1e2a5c04cbe224ull, 0xbac972484e38478cull, 0x8fc9bb3606d3340full}},
+      {LightingCondition::kNight,
+       0.45,
+       {0x738d27e0d046ef48ull, 0x7a619974e26fe478ull, 0xfd09d827c9cf543eull}},
+  };
+  for (const Case& c : cases) {
+    SiteOptions options;
+    options.condition = c.condition;
+    options.lateral_offset_m = c.lateral_offset_m;
+    auto site = SyntheticSite::Create(options);
+    ASSERT_TRUE(site.ok()) << site.status();
+    const int frames[] = {0, 99, 199};
+    for (int k = 0; k < 3; ++k) {
+      auto frame = site->Render(frames[k]);
+      ASSERT_TRUE(frame.ok()) << frame.status();
+      EXPECT_EQ(Fnv1a(*frame), c.digests[k])
+          << LightingConditionName(c.condition) << " frame " << frames[k] << ": 0x" << std::hex
+          << Fnv1a(*frame) << "ull";
+    }
+  }
 }
 
 }  // namespace
