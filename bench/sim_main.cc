@@ -2,13 +2,15 @@
 //
 //   topos-sim --out DIR --condition cloudy|sunny|night [--frames N]
 //             [--width W --height H --focal F] [--seed S] [--route-offset M]
-//             [--lateral-offset M]
+//             [--lateral-offset M] [--exposure E]
 //
 // --route-offset starts the walk M metres further along the route: a
 // revisit whose poses differ from a first traversal of the same seed.
 // --lateral-offset walks M metres to the left (> 0) or right (< 0) of the
 // route's centre line (|M| <= 0.7): another robot's line through the same
 // corridors; frame i still shows the spot of frame i of any other walk.
+// --exposure sets the camera's exposure gain instead of the condition's own
+// (night 0.45, dark): a night camera with automatic exposure.
 // Writes DIR/frame_00000.png ... and DIR/labels.csv (frame,index,
 // place_label,x,y,heading). See bench/lib/synthetic_site.h for the site.
 // Arguments are parsed with CLI11; --help lists them.
@@ -37,6 +39,10 @@ int main(int argc, char** argv) {
   app.add_option("--route-offset", options.route_offset_m, "start this many metres further on");
   app.add_option("--lateral-offset", options.lateral_offset_m,
                  "walk this many metres left (> 0) or right (< 0) of the centre line");
+  app.add_option(
+      "--exposure", options.exposure,
+      "camera exposure gain, 0 = the condition's own (cloudy 1, sunny 1.15, night 0.45); "
+      "a camera with automatic exposure raises it at night, and the night noise with it");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

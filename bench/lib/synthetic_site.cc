@@ -486,6 +486,10 @@ absl::Status SiteOptions::Validate() const {
                                                    kMaxLateralOffsetM, ", ", kMaxLateralOffsetM,
                                                    "], got ", lateral_offset_m));
   }
+  if (!(exposure == 0.0 || (exposure > 0.0 && exposure <= 10.0))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("exposure must be 0 (the condition's own) or in (0, 10], got ", exposure));
+  }
   return absl::OkStatus();
 }
 
@@ -704,7 +708,7 @@ absl::StatusOr<cv::Mat> SyntheticSite::Render(int index) const {
     hit.depth = std::max(hit.depth, 0.02);
   }
 
-  const double exposure = lighting.Exposure();
+  const double exposure = options_.exposure > 0.0 ? options_.exposure : lighting.Exposure();
   cv::Mat frame(height, width, CV_8UC3);
   auto cell_at = [&](double x, double y) -> const Cell* {
     const int i = g.CellIndexAt(x, y);
@@ -761,11 +765,14 @@ absl::StatusOr<cv::Mat> SyntheticSite::Render(int index) const {
   if (options_.condition == LightingCondition::kNight) {
     // Sensor noise, seeded per frame so every frame is reproducible alone.
     Rng noise(MixSeed(options_.seed, 0x4E0000ull + static_cast<uint64_t>(index)));
-    constexpr double kNoiseSigma = 5.0;
+    // 5 grey levels at the night's own exposure; a higher exposure (gain)
+    // amplifies the noise with the signal.
+    const double noise_sigma =
+        options_.exposure > 0.0 ? 5.0 * options_.exposure / lighting.Exposure() : 5.0;
     for (int r = 0; r < height; ++r) {
       auto* row = frame.ptr<uint8_t>(r);
       for (int i = 0; i < width * 3; ++i) {
-        row[i] = cv::saturate_cast<uint8_t>(row[i] + kNoiseSigma * noise.Normal());
+        row[i] = cv::saturate_cast<uint8_t>(row[i] + noise_sigma * noise.Normal());
       }
     }
   }

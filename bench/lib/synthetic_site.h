@@ -24,6 +24,8 @@
 //           slanted bands inside the rooms, over-exposed windows (clipped);
 //   night:  dim ceiling lamps with distance falloff, warm colour cast, low
 //           exposure, Gaussian sensor noise.
+// SiteOptions::exposure overrides the condition's exposure (a camera with
+// automatic exposure at night); 0, the default, keeps the frames above.
 //
 // Determinism: the site, route and every rendered frame (noise included)
 // depend only on SiteOptions; equal options give byte-identical frames.
@@ -72,6 +74,12 @@ struct SiteOptions {
   // |a - b| metres apart. |lateral_offset_m| <= 0.7 keeps the camera 0.3 m
   // off the corridor walls (corridors and doors are 2 m wide).
   double lateral_offset_m = 0.0;
+  // The camera's exposure, a gain on the rendered light: 0 means the
+  // condition's own (cloudy 1, sunny 1.15, night 0.45: a fixed exposure set
+  // for daylight, so the night is dark). A robot's camera with automatic
+  // exposure raises it at night; the gain amplifies the night's sensor noise
+  // with the signal (σ = 5 grey levels x exposure / 0.45). 0 or in (0, 10].
+  double exposure = 0.0;
 
   // OK, or INVALID_ARGUMENT naming the offending field.
   absl::Status Validate() const;

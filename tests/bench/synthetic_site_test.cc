@@ -191,6 +191,43 @@ TEST(SyntheticSiteTest, NightHasSensorNoise) {
   EXPECT_FALSE(SameBytes(a, b));
 }
 
+// SiteOptions::exposure: a night camera with automatic exposure. At 1.6 the
+// night walk is about as bright as the cloudy one (what scripts/demo.sh
+// renders), and the gain has amplified the sensor noise with the signal.
+TEST(SyntheticSiteTest, ExposureBrightensTheNightWithItsNoise) {
+  SiteOptions bright = SmallSite(LightingCondition::kNight);
+  bright.exposure = 1.6;
+  auto night = SyntheticSite::Create(SmallSite(LightingCondition::kNight));
+  auto exposed = SyntheticSite::Create(bright);
+  auto cloudy = SyntheticSite::Create(SmallSite(LightingCondition::kCloudy));
+  ASSERT_TRUE(night.ok() && exposed.ok() && cloudy.ok());
+  double night_mean = 0, exposed_mean = 0, cloudy_mean = 0;
+  for (int i = 0; i < 60; i += 5) {
+    night_mean += MeanGrey(*night->Render(i));
+    exposed_mean += MeanGrey(*exposed->Render(i));
+    cloudy_mean += MeanGrey(*cloudy->Render(i));
+  }
+  EXPECT_GT(exposed_mean, 2.5 * night_mean);
+  EXPECT_NEAR(exposed_mean / cloudy_mean, 1.0, 0.15);
+  // Noise: a pixel's distance from its 3x3 median is mostly sensor noise
+  // on the site's flat walls; it grows with the gain.
+  auto noise_spread = [](const cv::Mat& frame) {
+    cv::Mat grey, smooth, diff;
+    cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+    cv::medianBlur(grey, smooth, 3);
+    cv::absdiff(grey, smooth, diff);
+    return cv::mean(diff)[0];
+  };
+  EXPECT_GT(noise_spread(*exposed->Render(10)), 2.0 * noise_spread(*night->Render(10)));
+  std::printf("mean grey: night %.1f, night at exposure 1.6 %.1f, cloudy %.1f\n", night_mean / 12,
+              exposed_mean / 12, cloudy_mean / 12);
+  // The default (0) is the condition's own exposure; bad values are refused.
+  bright.exposure = -1;
+  EXPECT_NE(SyntheticSite::Create(bright).status().message().find("exposure"), std::string::npos);
+  bright.exposure = 11;
+  EXPECT_FALSE(SyntheticSite::Create(bright).ok());
+}
+
 // A lateral offset moves every frame sideways by exactly that much (the
 // walking sway is the same function of the route position), keeps the
 // heading and the route position, and changes the view.
