@@ -72,7 +72,11 @@ absl::StatusOr<GroundTruthScore> GroundTruthScore::Prepare(const GroundTruthOpti
     for (const std::string& robot : place.contributing_robots()) {
       if (traversal_of_robot.count(robot) > 0) referenced.push_back(robot);
     }
-    if (referenced.size() > 1) {
+    // Under "index" frame i of every traversal is the same spot, so a place
+    // of several referenced robots needs no attribution: sequence number
+    // i + 1 is frame i whoever sent it.
+    const bool by_index = options.ground_truth == "index";
+    if (referenced.size() > 1 && !by_index) {
       return absl::InvalidArgumentError(absl::StrCat(
           place.name(), " holds frames of robots ", absl::StrJoin(referenced, " and "),
           "; sequence numbers do not say whose, so --ground-truth cannot attribute them"));
@@ -81,7 +85,8 @@ absl::StatusOr<GroundTruthScore> GroundTruthScore::Prepare(const GroundTruthOpti
     record.recognized = false;
     record.place_id =
         score.place_ids_.emplace(place.name(), score.place_ids_.size() + 1).first->second;
-    if (referenced.empty() || place.contributing_robots_size() > 1) {
+    if (referenced.empty() ||
+        static_cast<int>(referenced.size()) < place.contributing_robots_size()) {
       // Frames of unknown origin: the place takes part with none.
       ++score.unreferenced_places_;
       record.traversal = 0;

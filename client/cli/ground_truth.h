@@ -10,7 +10,8 @@
 // topos-client sends). Places of robots without a reference count as
 // places with no known frames (a recognition as one is counted false). A
 // place holding frames of two referenced robots cannot be attributed
-// (sequence numbers do not say whose): INVALID_ARGUMENT before streaming.
+// (sequence numbers do not say whose): INVALID_ARGUMENT before streaming,
+// except under "index", where frame i is the same spot in every traversal.
 //
 // The ground truth is a correspondence CSV whose columns are named after
 // the traversal folders (GardensPoint's), or "index" (frame i of every

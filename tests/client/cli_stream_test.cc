@@ -11,6 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "gmock/gmock.h"
 #include "google/protobuf/struct.pb.h"
 #include "google/protobuf/util/json_util.h"
@@ -162,19 +163,16 @@ std::vector<std::string> Decisions(const std::vector<v1::NavigateEvent>& events)
   std::vector<std::string> out;
   for (const auto& e : events) {
     if (e.has_frame_result()) {
-      out.push_back(absl::StrFormat("frame %d %d %.6g %.6g", e.frame_result().sequence_number(),
-                                    e.frame_result().status(),
-                                    e.frame_result().intensity_distance(),
-                                    e.frame_result().hue_distance()));
+      out.push_back(absl::StrFormat(
+          "frame %d %d %.6g %.6g", e.frame_result().sequence_number(), e.frame_result().status(),
+          e.frame_result().intensity_distance(), e.frame_result().hue_distance()));
     } else if (e.has_place_detected()) {
-      out.push_back(absl::StrFormat("detected %d-%d %d subplaces",
-                                    e.place_detected().first_sequence_number(),
-                                    e.place_detected().last_sequence_number(),
-                                    e.place_detected().subplaces_size()));
+      out.push_back(absl::StrFormat(
+          "detected %d-%d %d subplaces", e.place_detected().first_sequence_number(),
+          e.place_detected().last_sequence_number(), e.place_detected().subplaces_size()));
     } else if (e.has_place_learned() || e.has_place_recognized()) {
       const bool learned = e.has_place_learned();
-      const std::string& place =
-          learned ? e.place_learned().place() : e.place_recognized().place();
+      const std::string& place = learned ? e.place_learned().place() : e.place_recognized().place();
       out.push_back(absl::StrFormat(
           "%s %s/%d %.6g", learned ? "learned" : "recognised", place.substr(place.rfind('/') + 1),
           learned ? e.place_learned().subplace_index() : e.place_recognized().subplace_index(),
@@ -195,8 +193,8 @@ TEST_F(CliTest, DescriptorsComputedOnTheRobotGiveTheServersDecisions) {
   for (int mode = 0; mode < 2; ++mode) {
     const std::string map = mode == 0 ? "pixels" : "descriptors";
     for (const std::string robot : {"r1", "r2"}) {
-      std::vector<std::string> args = {"--json", "stream", "--map", map, "--robot", robot,
-                                       "--images", folder.string()};
+      std::vector<std::string> args = {"--json",  "stream", "--map",    map,
+                                       "--robot", robot,    "--images", folder.string()};
       if (mode == 1) args.push_back("--descriptors");
       CliResult r = RunCli(With(args));
       ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -294,6 +292,27 @@ TEST_F(CliTest, GroundTruthScoresTheRevisit) {
   EXPECT_THAT(readable.out, HasSubstr("place detection (labels.csv):"));
   // Robot "again" is not referenced: its frames count as unknown.
   EXPECT_THAT(readable.out, HasSubstr("robots without --reference"));
+
+  // Under "index" a place recognised by several referenced robots (frame i
+  // is the same spot whoever sent it) is attributed, not refused.
+  CliResult places = RunCli(With({"--json", "places", "list", "gt"}));
+  ASSERT_EQ(places.exit_code, 0) << places.err;
+  int shared = 0;
+  for (absl::string_view line : absl::StrSplit(places.out, '\n', absl::SkipEmpty())) {
+    google::protobuf::Struct place;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(std::string(line), &place).ok())
+        << line;
+    shared += place.fields().at("contributingRobots").list_value().values_size() > 1;
+  }
+  ASSERT_GE(shared, 1) << places.out;  // the walk again was recognised
+  CliResult all =
+      RunCli(With({"stream", "--map", "gt", "--robot", "fourth", "--images", again,
+                   "--ground-truth", "index", "--reference", absl::StrCat("day=", first.string()),
+                   "--reference", absl::StrCat("again=", again.string()), "--reference",
+                   absl::StrCat("third=", again.string())}));
+  ASSERT_EQ(all.exit_code, 0) << all.err;
+  EXPECT_THAT(all.out, HasSubstr("ground truth (frame i = frame i, tolerance 2):"));
+  EXPECT_THAT(all.out, Not(HasSubstr("robots without --reference")));
 }
 
 }  // namespace
