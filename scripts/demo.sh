@@ -22,7 +22,7 @@ DATA_DIR="${TOPOS_DEMO_DATA_DIR:-$ROOT/var/topos}"
 # The rendered site, the server's log and the map page.
 OUT="${TOPOS_DEMO_OUT_DIR:-$BUILD_DIR}"
 
-for tool in topos-server topos-client; do
+for tool in topos-server topos-client topos-sim; do
   [ -x "$BIN/$tool" ] || { echo "demo: $BIN/$tool is missing (build failed?)" >&2; exit 1; }
 done
 
