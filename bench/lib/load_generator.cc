@@ -8,10 +8,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <thread>
 
+#include "absl/status/status.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -51,6 +53,7 @@ struct StreamOutcome {
   int64_t results = 0;
   int64_t errors = 0;
   int64_t late = 0;
+  std::map<int, int64_t> frame_error_codes;  // FrameError.code -> count
   std::vector<double> latencies_ms;
   grpc::Status status;
 };
@@ -99,6 +102,7 @@ void RunStream(const LoadOptions& options, const std::vector<std::string>& jpegs
         ++out->results;
       } else if (event.has_frame_error()) {
         ++out->errors;
+        ++out->frame_error_codes[event.frame_error().code()];
       }
     }
   });
@@ -245,7 +249,13 @@ absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
     result.frame_errors += o.errors;
     result.late_frames += o.late;
     latencies.insert(latencies.end(), o.latencies_ms.begin(), o.latencies_ms.end());
+    // gRPC and absl share the canonical code numbers (google.rpc.Code).
+    for (const auto& [code, count] : o.frame_error_codes) {
+      result.errors_by_code[absl::StatusCodeToString(static_cast<absl::StatusCode>(code))] += count;
+    }
     if (!o.status.ok()) {
+      ++result.errors_by_code[absl::StatusCodeToString(
+          static_cast<absl::StatusCode>(o.status.error_code()))];
       if (result.failed_streams++ == 0) {
         result.first_failure =
             absl::StrCat("code ", o.status.error_code(), ": ", o.status.error_message());
@@ -254,6 +264,7 @@ absl::StatusOr<LoadResult> RunLoad(const LoadOptions& options,
   }
   result.frames_per_s = result.wall_s > 0 ? result.frame_results / result.wall_s : 0.0;
   result.latency_p50_ms = Percentile(&latencies, 0.50);
+  result.latency_p95_ms = Percentile(&latencies, 0.95);
   result.latency_p99_ms = Percentile(&latencies, 0.99);
   result.latency_max_ms = Percentile(&latencies, 1.0);
   return result;

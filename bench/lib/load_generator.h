@@ -25,6 +25,7 @@
 #define TOPOS_BENCH_LIB_LOAD_GENERATOR_H_
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -66,11 +67,16 @@ struct LoadResult {
   double wall_s = 0.0;
   double frames_per_s = 0.0;  // frame_results / wall_s
   double latency_p50_ms = 0.0;
+  double latency_p95_ms = 0.0;
   double latency_p99_ms = 0.0;
   double latency_max_ms = 0.0;
   // Paced mode: frames whose Write began more than one period after they
   // were due (the robot's camera would have dropped or queued them).
   int64_t late_frames = 0;
+  // Refusals by gRPC code name ("RESOURCE_EXHAUSTED", ...): each FrameError
+  // by its code, and each stream whose RPC did not end OK by its status.
+  // Empty when every frame got a result and every stream ended OK.
+  std::map<std::string, int64_t> errors_by_code;
 };
 
 // Creates map `id` with the default config (30 s deadline); the gRPC code
