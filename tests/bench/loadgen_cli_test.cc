@@ -38,10 +38,13 @@ class LoadgenCliTest : public ::testing::Test {
 TEST_F(LoadgenCliTest, HelpListsEveryFlag) {
   CliResult help = RunLoadgen({"--help"});
   EXPECT_EQ(help.exit_code, 0) << help.err;
-  for (const char* flag : {"--server", "--server-pid", "--spawn-server", "--data-dir", "--streams",
-                           "--robots", "--shared-map", "--frames-per-stream", "--duration",
-                           "--worker-threads", "--width", "--height", "--fps", "--gardens-point",
-                           "--tls-ca", "--tls-cert", "--tls-key", "--token-file"}) {
+  for (const char* flag :
+       {"--server",        "--server-pid",     "--spawn-server", "--data-dir",
+        "--streams",       "--robots",         "--shared-map",   "--frames-per-stream",
+        "--duration",      "--worker-threads", "--width",        "--height",
+        "--fps",           "--gardens-point",  "--tls-ca",       "--tls-cert",
+        "--tls-key",       "--token-file",     "--seconds",      "--json",
+        "--find-capacity", "--max-robots",     "--max-p99-ms",   "--max-late-fraction"}) {
     EXPECT_THAT(help.out, HasSubstr(flag));
   }
   EXPECT_THAT(help.out, HasSubstr("TOPOS_TLS_CA"));
