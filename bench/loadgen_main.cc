@@ -62,11 +62,14 @@
 #include "absl/strings/str_cat.h"
 #include "base/allocator_tuning.h"
 #include "bench/lib/capacity_search.h"
+#include "bench/lib/json_string.h"
 #include "bench/lib/load_generator.h"
 #include "bench/lib/spawned_server.h"
 #include "client/channel_security.h"
 
 namespace {
+
+using topos::bench::JsonString;
 
 struct Flags {
   std::string server;
@@ -230,22 +233,6 @@ std::string Format(double value, int decimals) {
 
 // A JSON number (finite; NaN and infinities have no JSON spelling).
 std::string JsonNumber(double value) { return std::isfinite(value) ? Format(value, 3) : "null"; }
-
-// A JSON string; the reasons and code names quoted here are ASCII.
-std::string JsonString(const std::string& text) {
-  std::string out = "\"";
-  for (char c : text) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      out += ' ';
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
 
 // The server the runs go to, and its pid for /proc (0: unknown).
 struct Target {

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "bench/lib/crash_loop.h"
+#include "bench/lib/json_string.h"
 
 namespace topos::bench {
 
@@ -41,12 +42,7 @@ int RunAndCapture(const std::vector<std::string>& argv, std::string* output) {
 std::string CrashLoopReportJson(const CrashLoopReport& r) {
   std::string violations;
   for (const std::string& v : r.violations) {
-    std::string escaped;
-    for (char c : v) {
-      if (c == '"' || c == '\\') escaped += '\\';
-      escaped += (c == '\n' ? ' ' : c);
-    }
-    absl::StrAppend(&violations, violations.empty() ? "" : ",", "\"", escaped, "\"");
+    absl::StrAppend(&violations, violations.empty() ? "" : ",", JsonString(v));
   }
   return absl::StrCat(
       "{\"seed\":", r.seed, ",\"kills\":", r.kills, ",\"restarts\":", r.restarts,

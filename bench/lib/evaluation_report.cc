@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "bench/lib/json_string.h"
 #include "bench/lib/pr_plot.h"
 
 namespace topos::bench {
@@ -17,21 +18,6 @@ std::string Ratio(double x) { return absl::StrFormat("%.3f", x); }
 std::string Ms(double x) { return absl::StrFormat("%.3f", x); }
 std::string Tau(double x) { return absl::StrFormat("%.2f", x); }
 std::string YesNo(bool b) { return b ? "yes" : "no"; }
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      out += absl::StrFormat("\\u%04x", static_cast<int>(c));
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
 
 std::string JsonNumber(double x) {
   if (!std::isfinite(x)) return "null";
