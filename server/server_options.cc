@@ -124,7 +124,8 @@ std::string ServerUsage() {
          "  [--open-session-timeout-ms N] [--idle-session-timeout-ms N|-1]\n"
          "  [--max-unopened-streams N] [--max-archive-bytes N]\n"
          "  [--max-import-bytes-in-flight N] [--stream-window-bytes N|-1]\n"
-         "  [--grpc-memory-bytes N]\n"
+         "  [--grpc-memory-bytes N] [--rocksdb-write-buffer-bytes N]\n"
+         "  [--rocksdb-level0-compaction-trigger N]\n"
          "Plaintext and open access (no credentials file) are refused on non-loopback\n"
          "addresses unless --allow-insecure. SIGHUP reloads the TLS files and the\n"
          "credentials file.\n"
@@ -190,7 +191,9 @@ absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& con
         {config.max_unopened_streams(), "max_unopened_streams"},
         {config.max_archive_bytes(), "max_archive_bytes"},
         {config.max_import_bytes_in_flight(), "max_import_bytes_in_flight"},
-        {config.grpc_memory_bytes(), "grpc_memory_bytes"}}) {
+        {config.grpc_memory_bytes(), "grpc_memory_bytes"},
+        {config.rocksdb_write_buffer_bytes(), "rocksdb_write_buffer_bytes"},
+        {config.rocksdb_level0_compaction_trigger(), "rocksdb_level0_compaction_trigger"}}) {
     if (absl::Status s = positive(value, name); !s.ok()) return s;
   }
   options.worker_threads = config.worker_threads() > 0
@@ -247,6 +250,16 @@ absl::StatusOr<ServerOptions> ToServerOptions(const topos::v1::ServerConfig& con
   }
   if (config.min_free_disk_bytes() == -1) options.min_free_disk_bytes = 0;
   if (config.min_free_disk_bytes() > 0) options.min_free_disk_bytes = config.min_free_disk_bytes();
+  // RocksDB would raise a smaller write buffer to 64 KiB without a word.
+  constexpr int64_t kMinWriteBufferBytes = 64 << 10;
+  if (config.rocksdb_write_buffer_bytes() > 0 &&
+      config.rocksdb_write_buffer_bytes() < kMinWriteBufferBytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "rocksdb_write_buffer_bytes must be 0 (RocksDB's default) or at least ",
+        kMinWriteBufferBytes));
+  }
+  options.rocksdb_write_buffer_bytes = config.rocksdb_write_buffer_bytes();
+  options.rocksdb_level0_compaction_trigger = config.rocksdb_level0_compaction_trigger();
   return options;
 }
 

@@ -35,6 +35,10 @@ struct ServerOptions {
   int64_t grpc_memory_bytes = 0;
   // See ServerConfig.min_free_disk_bytes; 0 = no reserve.
   int64_t min_free_disk_bytes = 64 << 20;
+  // See ServerConfig.rocksdb_write_buffer_bytes and
+  // rocksdb_level0_compaction_trigger; 0 = RocksDB's defaults.
+  int64_t rocksdb_write_buffer_bytes = 0;
+  int rocksdb_level0_compaction_trigger = 0;
   ServiceLimits limits;
   // TLS when tls.cert_file is set; mutual TLS when tls.client_ca_file is too.
   TlsFiles tls;

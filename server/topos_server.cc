@@ -58,6 +58,8 @@ storage::MapStoreOptions StoreOptions(const ServerOptions& options) {
   storage::MapStoreOptions store;
   store.min_free_disk_bytes =
       static_cast<uint64_t>(std::max<int64_t>(0, options.min_free_disk_bytes));
+  store.write_buffer_bytes = static_cast<uint64_t>(options.rocksdb_write_buffer_bytes);
+  store.level0_compaction_trigger = options.rocksdb_level0_compaction_trigger;
   return store;
 }
 

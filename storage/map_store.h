@@ -40,6 +40,11 @@ struct MapStoreOptions {
   // filesystem has fewer bytes free (storage/disk_space_guard.h); DeleteMap
   // needs half. 0 = no reserve.
   uint64_t min_free_disk_bytes = 0;
+  // RocksDB's write_buffer_size and level0_file_num_compaction_trigger for
+  // every column family; 0 = RocksDB's default (64 MiB, 4). See
+  // ServerConfig.rocksdb_write_buffer_bytes.
+  uint64_t write_buffer_bytes = 0;
+  int level0_compaction_trigger = 0;
 };
 
 // One put or delete of a record inside a WriteBatch.

@@ -165,10 +165,13 @@ absl::StatusOr<std::unique_ptr<MapStore>> RocksDbMapStore::Open(const std::strin
   db_options.create_missing_column_families = true;
   db_options.paranoid_checks = true;
   db_options.keep_log_file_num = 4;
-  std::vector<rocksdb::ColumnFamilyDescriptor> descriptors;
-  for (const std::string& family : wanted) {
-    descriptors.emplace_back(family, rocksdb::ColumnFamilyOptions());
+  rocksdb::ColumnFamilyOptions family_options;
+  if (options.write_buffer_bytes > 0) family_options.write_buffer_size = options.write_buffer_bytes;
+  if (options.level0_compaction_trigger > 0) {
+    family_options.level0_file_num_compaction_trigger = options.level0_compaction_trigger;
   }
+  std::vector<rocksdb::ColumnFamilyDescriptor> descriptors;
+  for (const std::string& family : wanted) descriptors.emplace_back(family, family_options);
   auto store = std::unique_ptr<RocksDbMapStore>(new RocksDbMapStore());
   rocksdb::DB* raw = nullptr;
   TOPOS_RETURN_IF_ERROR(FromRocks(

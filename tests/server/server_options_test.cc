@@ -109,5 +109,29 @@ TEST(ServerOptionsTest, ImportLimits) {
   EXPECT_NE(negative.status().message().find("max_import_bytes_in_flight"), std::string::npos);
 }
 
+TEST(ServerOptionsTest, RocksDbTuning) {
+  const ServerOptions defaults = ToServerOptions(topos::v1::ServerConfig()).value();
+  EXPECT_EQ(defaults.rocksdb_write_buffer_bytes, 0);
+  EXPECT_EQ(defaults.rocksdb_level0_compaction_trigger, 0);
+  auto flags = ParseServerFlags(
+      {"--rocksdb-write-buffer-bytes", "65536", "--rocksdb-level0-compaction-trigger=2"});
+  ASSERT_TRUE(flags.ok()) << flags.status();
+  auto options = ToServerOptions(flags->config);
+  ASSERT_TRUE(options.ok()) << options.status();
+  EXPECT_EQ(options->rocksdb_write_buffer_bytes, 65536);
+  EXPECT_EQ(options->rocksdb_level0_compaction_trigger, 2);
+  // Below RocksDB's floor, or negative: refused, naming the field.
+  for (const char* config : {"rocksdb_write_buffer_bytes = 4096\n",
+                             "rocksdb_write_buffer_bytes = -1\n",
+                             "rocksdb_level0_compaction_trigger = -1\n"}) {
+    auto refused = ToServerOptions(*ParseServerConfig(config));
+    ASSERT_FALSE(refused.ok()) << config;
+    EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(refused.status().message().find(std::string(config).substr(0, 20)),
+              std::string::npos)
+        << refused.status();
+  }
+}
+
 }  // namespace
 }  // namespace topos::server

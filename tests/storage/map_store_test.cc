@@ -2,10 +2,15 @@
 #include "storage/map_store.h"
 
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "absl/strings/match.h"
+#include "absl/strings/str_format.h"
 #include "gtest/gtest.h"
 #include "rocksdb/db.h"
 #include "storage/record_envelope.h"
@@ -397,6 +402,64 @@ TEST(MapStoreTest, ExportImportCopiesEveryRecord) {
   EXPECT_EQ(store->ImportMap("copy", "maps/copy", *archive).code(),
             absl::StatusCode::kAlreadyExists);
   EXPECT_EQ(store->ExportMap("ghost").status().code(), absl::StatusCode::kNotFound);
+}
+
+int CountFiles(const std::string& dir, const std::string& suffix) {
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    n += absl::EndsWith(entry.path().filename().string(), suffix);
+  }
+  return n;
+}
+
+// ServerConfig.rocksdb_write_buffer_bytes / rocksdb_level0_compaction_trigger
+// reach every column family: 1 MiB of records flushes SST files with 64 KiB
+// memtables (RocksDB's 64 MiB default flushes none), the OPTIONS file RocksDB
+// writes says so, and everything reads back after a reopen with defaults.
+TEST(MapStoreTest, SmallWriteBuffersFlushEveryColumnFamilyAndLoseNothing) {
+  ScratchDir dir;
+  constexpr int kRecords = 64;
+  {
+    MapStoreOptions options;
+    options.write_buffer_bytes = 64 << 10;
+    options.level0_compaction_trigger = 2;
+    auto store = MapStore::Open(DbPath(dir), options);
+    ASSERT_TRUE(store.ok()) << store.status();
+    ASSERT_TRUE((*store)->CreateMap("m", MakeMap("m"), "").ok());
+    for (int i = 0; i < kRecords; ++i) {
+      MapWriteBatch batch;
+      batch.map_id = "m";
+      batch.sync = false;
+      std::string value(16 << 10, '\0');
+      for (size_t j = 0; j < value.size(); ++j) value[j] = static_cast<char>((i * 131 + j * 7) % 251);
+      batch.writes.push_back({RECORD_KIND_PLACE, absl::StrFormat("%08d", i), value});
+      ASSERT_TRUE((*store)->Write(batch).ok());
+    }
+  }
+  EXPECT_GT(CountFiles(DbPath(dir), ".sst"), 0);
+  std::string latest_options;
+  for (const auto& entry : std::filesystem::directory_iterator(DbPath(dir))) {
+    const std::string name = entry.path().filename().string();
+    if (absl::StartsWith(name, "OPTIONS-") && name > latest_options) latest_options = name;
+  }
+  ASSERT_FALSE(latest_options.empty());
+  std::ifstream file(std::filesystem::path(DbPath(dir)) / latest_options);
+  const std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  const auto count = [&text](const std::string& needle) {
+    int n = 0;
+    for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
+    return n;
+  };
+  const int families = count("[CFOptions \"");
+  EXPECT_GT(families, 3);
+  EXPECT_EQ(count("write_buffer_size=65536\n"), families);
+  EXPECT_EQ(count("level0_file_num_compaction_trigger=2\n"), families);
+
+  auto store = OpenOrDie(DbPath(dir));
+  ASSERT_NE(store, nullptr);
+  auto places = store->ListRecords("m", RECORD_KIND_PLACE, "", 0);
+  ASSERT_TRUE(places.ok()) << places.status();
+  EXPECT_EQ(places->size(), static_cast<size_t>(kRecords));
 }
 
 }  // namespace
