@@ -23,6 +23,7 @@
 #include "storage/disk_space_guard.h"
 #include "storage/map_store.h"
 #include "storage/record_envelope.h"
+#include "storage/rocksdb_info_log.h"
 
 namespace topos::storage {
 namespace {
@@ -165,6 +166,9 @@ absl::StatusOr<std::unique_ptr<MapStore>> RocksDbMapStore::Open(const std::strin
   db_options.create_missing_column_families = true;
   db_options.paranoid_checks = true;
   db_options.keep_log_file_num = 4;
+  // Each LOG line reaches the file as it is logged (RocksDB's logger loses
+  // its last lines in a crash): storage/rocksdb_info_log.h.
+  TOPOS_ASSIGN_OR_RETURN(db_options.info_log, OpenInfoLog(path));
   rocksdb::ColumnFamilyOptions family_options;
   if (options.write_buffer_bytes > 0) family_options.write_buffer_size = options.write_buffer_bytes;
   if (options.level0_compaction_trigger > 0) {
