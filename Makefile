@@ -92,9 +92,13 @@ thread-safety: configure
 # acknowledged or announced was lost.
 STRESS_KILLS ?= 300
 STRESS_SEED ?= 1
+# Then kills sent while RocksDB flushes or compacts (RELIABILITY.md §13.11).
+STRESS_JOB_KILLS ?= 60
 stress: build
 	@$(BUILD_DIR)/bin/topos-crashloop --server $(BUILD_DIR)/bin/topos-server \
 	  --kills $(STRESS_KILLS) --seed $(STRESS_SEED)
+	@$(BUILD_DIR)/bin/topos-crashloop --server $(BUILD_DIR)/bin/topos-server \
+	  --kills $(STRESS_JOB_KILLS) --seed $(STRESS_SEED) --kill-in-background-jobs
 
 # The soak of RELIABILITY.md §13.10: one topos-server process under paced
 # robots, stalled readers and idle robots that reconnect, for SOAK_SECONDS,

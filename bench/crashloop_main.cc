@@ -4,6 +4,11 @@
 // anything acknowledged or announced that was lost.
 //
 //   topos-crashloop --server build/bin/topos-server --kills 200 --seed 7 [--json]
+//   topos-crashloop --server build/bin/topos-server --kills 60 --kill-in-background-jobs
+//
+// --kill-in-background-jobs gives the server 64 KiB memtables and an L0
+// compaction trigger of 2, and sends each kill while RocksDB is flushing or
+// compacting (RELIABILITY.md §13.11).
 //
 // Exit status: 0 when nothing was lost (no violation), 1 when something
 // was, 2 when the loop could not run. Arguments are parsed with CLI11.
@@ -22,6 +27,7 @@ int main(int argc, char** argv) {
   bool json = false;
   bool no_admin = false;
   bool no_check = false;
+  bool in_jobs = false;
   CLI::App app{"Kill topos-server with SIGKILL at seeded random moments under real robot "
                "streams; check after every restart that nothing acknowledged was lost."};
   app.add_option("--server", options.server_binary, "the topos-server binary")->required();
@@ -39,10 +45,20 @@ int main(int argc, char** argv) {
   app.add_flag("--no-admin", no_admin, "no ExportMap / ImportMap / DeleteMap during the rounds");
   app.add_flag("--no-check-data-dir", no_check,
                "do not run topos-server --check-data-dir between kill and restart");
+  app.add_flag("--kill-in-background-jobs", in_jobs,
+               "64 KiB memtables, L0 trigger 2, and each kill sent while the RocksDB LOG shows "
+               "a flush or compaction running");
   app.add_flag("--json", json, "print the report as one JSON object");
   CLI11_PARSE(app, argc, argv);
   options.admin = !no_admin;
   options.check_data_dir = !no_check;
+  if (in_jobs) {
+    options.kill_during_background_jobs = true;
+    for (const char* flag : {"--rocksdb-write-buffer-bytes", "65536",
+                             "--rocksdb-level0-compaction-trigger", "2"}) {
+      options.server_flags.push_back(flag);
+    }
+  }
 
   bool scratch = false;
   if (data_dir.empty()) {
@@ -69,7 +85,14 @@ int main(int argc, char** argv) {
     std::cout << "seed " << report->seed << ": " << report->kills << " kills, "
               << report->restarts << " restarts (kills during ExportMap "
               << report->kills_during_export << ", ImportMap " << report->kills_during_import
-              << ", DeleteMap " << report->kills_during_delete << "); sessions opened "
+              << ", DeleteMap " << report->kills_during_delete;
+    if (in_jobs) {
+      std::cout << "; inside a flush " << report->kills_in_flush << ", a compaction "
+                << report->kills_in_compaction << ", neither " << report->kills_outside_jobs
+                << "; RocksDB started " << report->flushes_started << " flushes, "
+                << report->compactions_started << " compactions";
+    }
+    std::cout << "); sessions opened "
               << report->sessions_opened << ", resumed " << report->sessions_resumed
               << "; frames sent " << report->frames_sent << ", acknowledged "
               << report->frames_acknowledged << ", resent and checked "

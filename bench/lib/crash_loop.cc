@@ -17,6 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/synchronization/mutex.h"
+#include "bench/lib/rocksdb_job_watch.h"
 #include "bench/lib/spawned_server.h"
 #include "bench/lib/synthetic_descriptors.h"
 #include "grpcpp/grpcpp.h"
@@ -213,11 +214,24 @@ class CrashLoop {
               : std::uniform_int_distribution<int>(options_.min_kill_delay_ms,
                                                     options_.max_kill_delay_ms)(rng_);
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    std::optional<RocksDbJobWatch> jobs;
+    if (options_.kill_during_background_jobs) {
+      jobs.emplace(options_.data_dir);  // this start's LOG, from its beginning
+      jobs->WaitForRunningJob(std::chrono::milliseconds(options_.background_job_wait_ms));
+    }
     const AdminOp in_flight = op.load();
     const int wait_status = server->KillAndWait(SIGKILL);
+    if (jobs) jobs->Poll();  // all the killed process wrote: what is still running was cut
     {
       absl::MutexLock lock(&mu_);
       ++report_.kills;
+      if (jobs) {
+        report_.kills_in_flush += !jobs->running_flushes().empty();
+        report_.kills_in_compaction += !jobs->running_compactions().empty();
+        report_.kills_outside_jobs += !jobs->busy();
+        report_.flushes_started += jobs->flushes_started();
+        report_.compactions_started += jobs->compactions_started();
+      }
       if (!WIFSIGNALED(wait_status) || WTERMSIG(wait_status) != SIGKILL) {
         ViolationLocked(absl::StrCat(
             "round ", round, ": the server had exited before the kill (status ", wait_status, ")"));
@@ -234,6 +248,11 @@ class CrashLoop {
         line = absl::StrCat("kill ", round + 1, " after ", delay_ms, " ms; frames sent ",
                             report_.frames_sent, ", places announced ", report_.places_announced,
                             ", violations ", report_.violations.size());
+        if (jobs) {
+          absl::StrAppend(&line, "; cut flushes ", jobs->running_flushes().size(),
+                          ", compactions ", jobs->running_compactions().size(), " (started ",
+                          jobs->flushes_started(), ", ", jobs->compactions_started(), ")");
+        }
       }
       options_.log(line);
     }

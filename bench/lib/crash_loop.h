@@ -23,6 +23,11 @@
 // maps of their own, with synthetic precomputed descriptors. A robot whose
 // run ends opens a new session and walks again.
 //
+// With `kill_during_background_jobs` each kill waits, after its delay, for
+// RocksDB to be flushing a memtable or compacting (its LOG says so,
+// bench/lib/rocksdb_job_watch.h) and lands inside that job; give the server
+// small memtables (--rocksdb-write-buffer-bytes) so that jobs are frequent.
+//
 // The kill moments, robot routes and admin choices come from `seed`; thread
 // scheduling does not, so two runs with one seed kill at the same delays but
 // not necessarily at the same frames.
@@ -62,6 +67,11 @@ struct CrashLoopOptions {
   bool check_data_dir = true;
   // Extra flags for every server start (e.g. --worker-threads 2).
   std::vector<std::string> server_flags = {"--worker-threads", "2"};
+  // After the delay, send the kill as soon as the data directory's RocksDB
+  // LOG shows a flush or compaction started and not finished; when none
+  // starts within `background_job_wait_ms`, kill anyway.
+  bool kill_during_background_jobs = false;
+  int background_job_wait_ms = 3000;
   // Progress lines (one per round); may be empty.
   std::function<void(const std::string&)> log;
 };
@@ -74,6 +84,16 @@ struct CrashLoopReport {
   int kills_during_import = 0;
   int kills_during_delete = 0;
   int kills_during_export = 0;
+  // With kill_during_background_jobs: kills after which the LOG shows a
+  // flush / a compaction started and never finished (a kill inside both
+  // counts in both), and kills that cut neither (no job started in time,
+  // or it finished between the look and the kill). Flushes and compactions
+  // RocksDB started over all rounds.
+  int kills_in_flush = 0;
+  int kills_in_compaction = 0;
+  int kills_outside_jobs = 0;
+  int64_t flushes_started = 0;
+  int64_t compactions_started = 0;
   // Sessions resumed after a kill / opened new.
   int sessions_resumed = 0;
   int sessions_opened = 0;
