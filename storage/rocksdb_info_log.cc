@@ -41,6 +41,7 @@ class LineLogger : public rocksdb::Logger {
                             local.tm_year + 1900, local.tm_mon + 1, local.tm_mday, local.tm_hour,
                             local.tm_min, local.tm_sec, static_cast<long>(now.tv_usec),
                             static_cast<long>(::syscall(SYS_gettid)));
+      if (n < 0 || static_cast<size_t>(n) >= capacity) return;
       va_list copy;
       va_copy(copy, ap);
       const int body = std::vsnprintf(line + n, capacity - n, format, copy);
