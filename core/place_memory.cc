@@ -71,6 +71,10 @@ absl::Status PlaceMemoryOptions::Validate() const {
   TOPOS_RETURN_IF_ERROR(positive(verified_candidates, "verified_candidates"));
   TOPOS_RETURN_IF_ERROR(positive(projection_dimension, "projection_dimension"));
   TOPOS_RETURN_IF_ERROR(positive(descriptor_length, "descriptor_length"));
+  if (node_retrain_budget < -1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "node_retrain_budget must be >= 0, or -1 for unlimited; got ", node_retrain_budget));
+  }
   if (confirm_levels < 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("confirm_levels must be >= 0, got ", confirm_levels));
@@ -332,6 +336,8 @@ size_t PlaceMemory::MemoryBytes() const {
     bytes += sizeof(n) + n.mean.capacity() * sizeof(float) +
              n.sample.capacity() * sizeof(FrameRef) + svm_bytes(n.model);
   }
+  // std::set: a node of three pointers, a colour and the key.
+  bytes += pending_.size() * (4 * sizeof(void*) + sizeof(int));
   // Tree: anchors and their sketches, SLINK arrays and leader lists.
   bytes += tree_.MemoryBytes();
   return bytes;

@@ -134,6 +134,28 @@
 //    are deep: ~2 200 ancestors at 100 000 places) and those whose sample
 //    changed retrain — usually ~15, rarely hundreds (the tail of learn time).
 //
+// Bounded retraining (node_retrain_budget >= 0; -1, every changed node at
+// once as in the thesis, is the default). Learn and merge still refresh every
+// ancestor's mean and sample exactly, and:
+//   1. retrain at most node_retrain_budget internal-node SVMs: first their
+//      own path's nodes whose sample changed, bottom-up, then pending ones,
+//      lowest key first (leaf and subplace models are never deferred);
+//   2. a changed node not retrained keeps its old model and is stale
+//      (InternalNode::stale, persisted) until a later learn, merge or
+//      RetrainPending() trains it on its sample of then (once, however
+//      often the sample changed);
+//   3. a node that is not stale has its current sample's model, so with
+//      nothing pending the memory is byte for byte the unbudgeted one;
+//   4. no decision rests on a stale model: kBestPlace reads no internal-node
+//      model, so decides as without a budget; kTreeWalk recognises nothing
+//      when it scored a stale node (Recognition::stale_model), so it only
+//      recognises what the unbudgeted memory would (a duplicate, never a
+//      merge).
+//   Why: one learn in ~200 puts its frames into hundreds of ancestors'
+//   samples; those retrains are the learn p99 at 10^5 places (BENCHMARKS.md).
+//   The budget must exceed the mean changed samples per learn (≈ 16 there),
+//   or the backlog (pending_retrains()) grows.
+//
 // Determinism: the same options and the same sequence of calls give the same
 // tree, models, decisions and ToProto() bytes (no clocks, no global RNG).
 //
@@ -145,6 +167,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <set>
 #include <span>
 #include <string>
 #include <string_view>
@@ -229,6 +252,9 @@ struct PlaceMemoryOptions {
   int projection_dimension = 32;
   // Descriptor length every frame must have.
   int descriptor_length = kBubbleDescriptorLength;
+  // Bounded retraining (header comment): internal-node SVMs retrained per
+  // learn or merge at most (>= 0), or -1: every changed node at once.
+  int node_retrain_budget = -1;
 
   // OK, or INVALID_ARGUMENT naming the offending field.
   absl::Status Validate() const;
@@ -285,6 +311,8 @@ struct InternalNode {
   int64_t frame_count = 0;
   std::vector<FrameRef> sample;  // bottom-K training sample, by priority
   FrameSvm model;
+  // The model was trained on an older sample; its retrain is pending.
+  bool stale = false;
 };
 
 struct RecognitionStep {
@@ -324,6 +352,8 @@ struct Recognition {
   // recognised). For large memories: the confirmed levels of the winner.
   std::vector<RecognitionStep> path;
   bool used_candidate_search = false;
+  // kTreeWalk: a stale node was scored, so nothing is recognised (rule 4).
+  bool stale_model = false;
 };
 
 // What the caller knows about the robot's path (kBestPlace rules 2-3, and
@@ -392,8 +422,8 @@ class PlaceMemory {
   absl::StatusOr<Decision> Merge(uint64_t place_id, const DetectedPlace& place,
                                  std::string_view robot_id);
 
-  // Learns many places at once, exactly as successive Learn() calls would
-  // (no recognition). `hierarchy`, if given, must be the SLINK hierarchy of
+  // Learns many places at once, exactly as successive Learn() calls and a
+  // RetrainPending(-1) would (no recognition). `hierarchy`, if given, must be the SLINK hierarchy of
   // the places' means in this order (e.g. computed in exact low-dimensional
   // coordinates by a benchmark); otherwise it is computed here, O(N² d).
   absl::Status BulkLearn(const std::vector<DetectedPlace>& places, std::string_view robot_id,
@@ -410,6 +440,12 @@ class PlaceMemory {
   std::span<const float> NodeMean(TreeNode node) const;
   // Number of SVM trainings performed since creation or restore.
   int64_t training_count() const { return training_count_; }
+  // Bounded retraining: retrains up to max_nodes (-1: all) stale nodes,
+  // lowest key first, and returns their keys (their NodeRecord changed).
+  std::vector<int> RetrainPending(int max_nodes);
+  int pending_retrains() const { return static_cast<int>(pending_.size()); }
+  // Sets node_retrain_budget (only when retrains happen); INVALID_ARGUMENT < -1.
+  absl::Status SetNodeRetrainBudget(int budget);
   // Approximate resident bytes of the memory's state.
   size_t MemoryBytes() const;
 
@@ -488,11 +524,16 @@ class PlaceMemory {
   std::vector<FrameRef> SubplaceSample(int leaf, int subplace) const;
   const std::vector<FrameRef>& SampleOf(TreeNode node) const;
   int64_t FrameCountOf(TreeNode node) const;
-  // Recomputes mean and sample of internal node `key`; retrains if the
-  // sample changed (or `force`). Returns true if the model changed. The
-  // second form is given the node's children (tree_.Children(key)).
-  bool RefreshInternal(int key, bool force);
-  bool RefreshInternal(int key, TreeNode left, TreeNode right, bool force);
+  // Recomputes mean and sample of internal node `key`; if the sample changed
+  // (or `force`) retrains it while *budget != 0 (-1: unlimited; else
+  // decremented), else marks it stale. Returns whether the sample changed.
+  // The second form is given the node's children (tree_.Children(key)).
+  bool RefreshInternal(int key, bool force, int* budget);
+  bool RefreshInternal(int key, TreeNode left, TreeNode right, bool force, int* budget);
+  // Spends what is left of a learn's or merge's budget on pending nodes and
+  // adds their keys to `changed` (once each).
+  void SpendBudgetOnPending(int budget, std::vector<int>* changed);
+  bool IsStale(TreeNode node) const { return !node.is_leaf && nodes_[node.index].stale; }
   // Recomputes mean and frame count of internal node `key` from its children
   // and returns (writes) its bottom-K sample (not stored).
   std::vector<FrameRef> DeriveInternal(int key);
@@ -517,6 +558,8 @@ class PlaceMemory {
   PlaceTree tree_;
   CandidateIndex index_;
   int64_t training_count_ = 0;
+  std::set<int> pending_;  // keys of the stale nodes
+
   // Learning's reusable buffer; not state.
   struct Scratch {
     std::vector<FrameRef> sample;

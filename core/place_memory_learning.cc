@@ -172,19 +172,61 @@ void PlaceMemory::DeriveInternal(int key, TreeNode left, TreeNode right,
   MergeBottomK(SampleOf(left), SampleOf(right), options_.max_training_vectors, sample);
 }
 
-bool PlaceMemory::RefreshInternal(int key, bool force) {
+bool PlaceMemory::RefreshInternal(int key, bool force, int* budget) {
   const auto [left, right] = tree_.Children(key);
-  return RefreshInternal(key, left, right, force);
+  return RefreshInternal(key, left, right, force, budget);
 }
 
-bool PlaceMemory::RefreshInternal(int key, TreeNode left, TreeNode right, bool force) {
+bool PlaceMemory::RefreshInternal(int key, TreeNode left, TreeNode right, bool force,
+                                  int* budget) {
   std::vector<FrameRef>& sample = scratch_.sample;
   DeriveInternal(key, left, right, &sample);
   InternalNode& node = nodes_[key];
   if (!force && sample == node.sample) return false;
   node.sample = sample;
+  if (*budget == 0) {
+    // Rule 2: the old model stays until the node's turn comes.
+    if (!node.stale) pending_.insert(key);
+    node.stale = true;
+    return true;
+  }
+  if (*budget > 0) --*budget;
   node.model = Train(node.sample);
+  if (node.stale) pending_.erase(key);
+  node.stale = false;
   return true;
+}
+
+std::vector<int> PlaceMemory::RetrainPending(int max_nodes) {
+  std::vector<int> retrained;
+  while (!pending_.empty() && max_nodes != 0) {
+    const int key = *pending_.begin();
+    pending_.erase(pending_.begin());
+    InternalNode& node = nodes_[key];
+    node.model = Train(node.sample);
+    node.stale = false;
+    retrained.push_back(key);
+    if (max_nodes > 0) --max_nodes;
+  }
+  return retrained;
+}
+
+absl::Status PlaceMemory::SetNodeRetrainBudget(int budget) {
+  PlaceMemoryOptions options = options_;
+  options.node_retrain_budget = budget;
+  TOPOS_RETURN_IF_ERROR(options.Validate());
+  options_ = options;
+  return absl::OkStatus();
+}
+
+void PlaceMemory::SpendBudgetOnPending(int budget, std::vector<int>* changed) {
+  if (pending_.empty() || budget == 0) return;
+  const std::vector<int> retrained = RetrainPending(budget);
+  std::vector<int> listed = *changed;
+  std::sort(listed.begin(), listed.end());
+  for (int key : retrained) {
+    if (!std::binary_search(listed.begin(), listed.end(), key)) changed->push_back(key);
+  }
 }
 
 void PlaceMemory::PrefetchStructs(int key, TreeNode left) const {
@@ -276,14 +318,16 @@ Decision PlaceMemory::LearnQuery(const Query& query, std::string_view robot_id) 
   for (int key : path) lefts.push_back(tree_.LeftChild(key));
   constexpr size_t kStructsAhead = 8;
   constexpr size_t kDataAhead = 3;
+  int budget = options_.node_retrain_budget;
   for (size_t j = 0; j < path.size(); ++j) {
     if (j + kStructsAhead < path.size()) {
       PrefetchStructs(path[j + kStructsAhead], lefts[j + kStructsAhead]);
     }
     if (j + kDataAhead < path.size()) PrefetchData(path[j + kDataAhead], lefts[j + kDataAhead]);
     const TreeNode right = j == 0 ? TreeNode::Leaf(leaf) : TreeNode::Internal(path[j - 1]);
-    RefreshInternal(path[j], lefts[j], right, /*force=*/false);
+    RefreshInternal(path[j], lefts[j], right, /*force=*/false, &budget);
   }
+  SpendBudgetOnPending(budget, &decision.changed_nodes);
   index_.Add(places_[leaf].mean);
   return decision;
 }
@@ -347,9 +391,11 @@ Decision PlaceMemory::MergeQuery(int leaf, const Query& query, std::string_view 
   decision.kind = DecisionKind::kRecognized;
   decision.place_id = p.id;
   decision.changed_places.push_back(p.id);
+  int budget = options_.node_retrain_budget;
   for (int key : tree_.PathToRoot(leaf)) {
-    if (RefreshInternal(key, /*force=*/false)) decision.changed_nodes.push_back(key);
+    if (RefreshInternal(key, /*force=*/false, &budget)) decision.changed_nodes.push_back(key);
   }
+  SpendBudgetOnPending(budget, &decision.changed_nodes);
   index_.Update(leaf, places_[leaf].mean);
   return decision;
 }
@@ -368,6 +414,7 @@ absl::Status PlaceMemory::BulkLearn(const std::vector<DetectedPlace>& places,
   }
   if (hierarchy == nullptr) {
     for (const Query& q : queries) LearnQuery(q, robot_id);
+    RetrainPending(-1);
     return absl::OkStatus();
   }
   if (size() != 0)
@@ -399,7 +446,8 @@ absl::Status PlaceMemory::BulkLearn(const std::vector<DetectedPlace>& places,
   TOPOS_ASSIGN_OR_RETURN(tree_, PlaceTree::FromArrays(d, std::move(anchors), hierarchy->pointer(),
                                                       hierarchy->height()));
   nodes_.assign(tree_.internal_count(), InternalNode{});
-  for (int key : tree_.BottomUpOrder()) RefreshInternal(key, /*force=*/false);
+  int unlimited = -1;
+  for (int key : tree_.BottomUpOrder()) RefreshInternal(key, /*force=*/false, &unlimited);
   return absl::OkStatus();
 }
 

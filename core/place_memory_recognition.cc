@@ -139,6 +139,7 @@ Recognition PlaceMemory::WalkFromRoot(const Query& query) const {
     const auto [left, right] = tree_.Children(current.index);
     const double g_left = NodeScore(query, left);
     const double g_right = NodeScore(query, right);
+    out.stale_model = out.stale_model || IsStale(left) || IsStale(right);
     const bool take_left = g_left >= g_right;
     const TreeNode chosen = take_left ? left : right;
     const double g = take_left ? g_left : g_right;
@@ -186,6 +187,7 @@ Recognition PlaceMemory::SearchCandidates(const Query& query) const {
   std::vector<RecognitionStep> winner_steps;
   double best_failed = -1e300;
   std::vector<RecognitionStep> best_failed_steps;
+  bool stale_model = false;
   for (const auto& [unused, leaf] : ranked) {
     std::vector<RecognitionStep> steps;
     TreeNode node = TreeNode::Leaf(leaf);
@@ -204,6 +206,7 @@ Recognition PlaceMemory::SearchCandidates(const Query& query) const {
       const auto [left, right] = tree_.Children(*parent);
       const bool is_left = left == node;
       const double g_sibling = NodeScore(query, is_left ? right : left);
+      stale_model = stale_model || IsStale(left) || IsStale(right);
       // The walk takes the left child on ties.
       if (is_left ? g < g_sibling : g <= g_sibling) {
         confirmed = false;
@@ -211,6 +214,7 @@ Recognition PlaceMemory::SearchCandidates(const Query& query) const {
       }
       node = TreeNode::Internal(*parent);
       g = NodeScore(query, node);
+      stale_model = stale_model || IsStale(node);
     }
     std::reverse(steps.begin(), steps.end());
     if (confirmed && leaf_score > winner_score) {
@@ -222,6 +226,7 @@ Recognition PlaceMemory::SearchCandidates(const Query& query) const {
       best_failed_steps = std::move(steps);
     }
   }
+  out.stale_model = stale_model;
   if (winner < 0) {
     out.path = std::move(best_failed_steps);
     out.score = ranked.empty() ? 0.0 : best_failed;
@@ -235,8 +240,17 @@ Recognition PlaceMemory::SearchCandidates(const Query& query) const {
 Recognition PlaceMemory::RecognizeQuery(const Query& query, const ObserveContext& context) const {
   if (size() == 0 || size() < options_.min_places_for_recognition) return Recognition{};
   if (options_.rule == RecognitionRule::kBestPlace) return BestPlace(query, context);
-  if (size() <= options_.exact_walk_max_places) return WalkFromRoot(query);
-  return SearchCandidates(query);
+  Recognition out = size() <= options_.exact_walk_max_places ? WalkFromRoot(query)
+                                                             : SearchCandidates(query);
+  if (out.stale_model && out.recognized) {
+    // Bounded retraining, rule 4: a model this decision read may not be the
+    // one of its node's members, so nothing is recognised.
+    out.recognized = false;
+    out.place_id = 0;
+    out.subplace = -1;
+    out.score = out.path.empty() ? 0.0 : out.path.back().score;
+  }
+  return out;
 }
 
 }  // namespace topos

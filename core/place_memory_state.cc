@@ -86,6 +86,8 @@ void OptionsToProto(const PlaceMemoryOptions& o, topos::v1::PlaceMemoryOptionsSt
   // 0 (off) is absent on the wire, so memories without the floor keep their
   // bytes; a restored memory keeps the floor its map was made with.
   out->set_min_own_place_svm_votes(o.min_own_place_svm_votes);
+  // Absent = unlimited, as for the rules above.
+  if (o.node_retrain_budget >= 0) out->set_node_retrain_budget(o.node_retrain_budget);
 }
 
 PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in) {
@@ -121,6 +123,11 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
     o.band_fraction = in.band_fraction();
   }
   o.min_own_place_svm_votes = in.min_own_place_svm_votes();
+  // Out of int range: -2, which Validate() names.
+  if (in.has_node_retrain_budget()) {
+    o.node_retrain_budget =
+        in.node_retrain_budget() > 1u << 30 ? -2 : static_cast<int>(in.node_retrain_budget());
+  }
   return o;
 }
 
@@ -178,6 +185,7 @@ absl::StatusOr<topos::v1::TreeNodeRecord> PlaceMemory::NodeRecord(int key) const
   out.set_pointer(tree_.pointer(key));
   out.set_height(tree_.height(key));
   SvmToProto(nodes_[key].model, out.mutable_model());
+  if (nodes_[key].stale) out.set_model_stale(true);
   return out;
 }
 
@@ -406,6 +414,10 @@ absl::StatusOr<PlaceMemory> PlaceMemory::Restorer::Finish() && {
     TOPOS_ASSIGN_OR_RETURN(memory.nodes_[key].model,
                            SvmFromProto(nodes_[key].model(), frame_counts_,
                                         absl::StrCat("nodes[", key, "].model")));
+    if (nodes_[key].model_stale()) {
+      memory.nodes_[key].stale = true;
+      memory.pending_.insert(key);
+    }
   }
   return std::move(memory_);
 }

@@ -23,6 +23,12 @@
 // bytes_per_place = PlaceMemory::MemoryBytes() / N, build_s = fixture build
 // time. BM_Learn learns into a copy of the fixture (the shared 100000
 // fixtures themselves at N = 100000, growing them by at most 0.05%).
+// BM_Learn's third argument is PlaceMemoryOptions::node_retrain_budget (-1:
+// unlimited, every changed node retrains in its learn; core/place_memory.h,
+// bounded retraining), set on the shared fixture for the run; counters
+// pending_end (retrains still pending after the run, then done untimed so
+// the next run starts from the same memory) and max_trainings (the most
+// SVMs one learn trained).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
 
@@ -167,6 +173,11 @@ void BM_Learn(benchmark::State& state) {
   std::unique_ptr<PlaceMemory> copy;
   if (n < 100000) copy = std::make_unique<PlaceMemory>(*f.memory);
   PlaceMemory& memory = copy != nullptr ? *copy : *f.memory;
+  const int budget = static_cast<int>(state.range(2));
+  if (absl::Status s = memory.SetNodeRetrainBudget(budget); !s.ok()) {
+    state.SkipWithError(std::string(s.message()).c_str());
+    return;
+  }
   // New places at fresh positions of a second map of the same area.
   SyntheticMap fresh(64, length);
   std::vector<double> ms, cpu;
@@ -174,16 +185,19 @@ void BM_Learn(benchmark::State& state) {
   int64_t path_nodes = 0;
   int64_t exact_distances = 0;
   const int64_t trainings_before = memory.training_count();
+  int64_t max_trainings = 0;
   for (auto _ : state) {
     for (int op = 0; op < kLearnBatch; ++op) {
       state.PauseTiming();
       const DetectedPlace place = fresh.Frames(next % 64, kFramesPerPlace, 31 + next);
       ++next;
       state.ResumeTiming();
+      const int64_t trained = memory.training_count();
       const OperationTimer timer;
       absl::StatusOr<Decision> d = memory.Learn(place, "bench");
       cpu.push_back(timer.CpuMs());
       ms.push_back(timer.WallMs());
+      max_trainings = std::max(max_trainings, memory.training_count() - trained);
       if (!d.ok()) {
         state.SkipWithError(std::string(d.status().message()).c_str());
         return;
@@ -199,9 +213,15 @@ void BM_Learn(benchmark::State& state) {
   state.counters["exact_distances"] = static_cast<double>(exact_distances) / learns;
   state.counters["trainings"] =
       static_cast<double>(memory.training_count() - trainings_before) / learns;
+  state.counters["max_trainings"] = static_cast<double>(max_trainings);
+  state.counters["pending_end"] = memory.pending_retrains();
   ReportPercentiles(state, std::move(ms), std::move(cpu));
   state.counters["descriptor_length"] = length;
   state.counters["bytes_per_place"] = static_cast<double>(memory.MemoryBytes()) / memory.size();
+  state.PauseTiming();
+  memory.RetrainPending(-1);
+  (void)memory.SetNodeRetrainBudget(-1);
+  state.ResumeTiming();
 }
 
 void Sizes(benchmark::internal::Benchmark* b) {
@@ -210,8 +230,17 @@ void Sizes(benchmark::internal::Benchmark* b) {
   b->Unit(benchmark::kMillisecond);
 }
 
+// BM_Learn: unlimited retraining at every size, and the budgets of
+// BENCHMARKS.md ("Bounded retraining") at 10^5 places.
+void LearnSizes(benchmark::internal::Benchmark* b) {
+  for (int n : {10, 100, 1000, 10000, 100000}) b->Args({n, kBubbleDescriptorLength, -1});
+  for (int n : {1000, 10000, 100000}) b->Args({n, kGradientBlockLength, -1});
+  for (int budget : {16, 24, 32}) b->Args({100000, kGradientBlockLength, budget});
+  b->Unit(benchmark::kMillisecond);
+}
+
 BENCHMARK(BM_Recognize)->Apply(Sizes);
-BENCHMARK(BM_Learn)->Apply(Sizes);
+BENCHMARK(BM_Learn)->Apply(LearnSizes);
 
 }  // namespace
 }  // namespace topos

@@ -400,6 +400,10 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
   } else if (name == "path_length") {
     TOPOS_RETURN_IF_ERROR(need_int());
     c->memory.path_length = as_int;
+  } else if (name == "retrain_budget") {
+    // Bounded retraining (core/place_memory.h); -1 = unlimited.
+    TOPOS_RETURN_IF_ERROR(need_int());
+    c->memory.node_retrain_budget = as_int;
   } else if (name == "column_shift") {
     // The gradient block's place view: 7 block columns of 108 values.
     TOPOS_RETURN_IF_ERROR(need_int());
@@ -411,7 +415,7 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
         "' (tau_kappa, tau_kappa_hue, tau_mu, tau_sigma, tau_w, tau_n, tau_p, gamma, nu, tau_r, "
         "segmentation, change_window, change_threshold, stream_mean_prior, rule, margin, "
         "sequence_margin, sequence_hops, path_threshold, path_length, path_vote, band_threshold, "
-        "band_margin, band_fraction, min_votes, band_veto, column_shift)"));
+        "band_margin, band_fraction, min_votes, band_veto, retrain_budget, column_shift)"));
   }
   TOPOS_RETURN_IF_ERROR(c->detector.Validate());
   return c->memory.Validate();
