@@ -13,8 +13,9 @@
 // Each benchmark iteration runs a batch of operations (50 recognitions or 20
 // learns), each timed here, so the percentiles have samples even when a
 // 100000-place iteration takes most of --benchmark_min_time.
-// Counters: p50_ms / p99_ms over those per-operation wall timings and
-// cpu_p50_ms / cpu_p99_ms over their thread CPU times; descriptor_length;
+// Counters: p50_ms / p99_ms / max_ms over those per-operation wall timings
+// and cpu_p50_ms / cpu_p99_ms / cpu_max_ms over their thread CPU times;
+// descriptor_length;
 // for BM_Learn
 // also changed_nodes (tree nodes whose SLINK entry changed, i.e. the new
 // leaf's ancestors, refreshed per learn), exact_distances (anchor distances
@@ -111,8 +112,8 @@ class OperationTimer {
   double cpu_;
 };
 
-// p50/p99 of per-operation wall times (p50_ms, p99_ms) and of their CPU
-// times (cpu_p50_ms, cpu_p99_ms: what one core spends, robust to a loaded
+// p50/p99/max of per-operation wall times (p50_ms, p99_ms, max_ms) and of their CPU
+// times (cpu_p50_ms, cpu_p99_ms, cpu_max_ms: what one core spends, robust to a loaded
 // host where wall time includes waiting for a core).
 void ReportPercentiles(benchmark::State& state, std::vector<double> ms, std::vector<double> cpu) {
   auto at = [](std::vector<double>& v, double q) {
@@ -123,6 +124,8 @@ void ReportPercentiles(benchmark::State& state, std::vector<double> ms, std::vec
   state.counters["p99_ms"] = at(ms, 0.99);
   state.counters["cpu_p50_ms"] = at(cpu, 0.50);
   state.counters["cpu_p99_ms"] = at(cpu, 0.99);
+  state.counters["max_ms"] = ms.back();
+  state.counters["cpu_max_ms"] = cpu.back();
 }
 
 void BM_Recognize(benchmark::State& state) {
@@ -218,10 +221,9 @@ void BM_Learn(benchmark::State& state) {
   ReportPercentiles(state, std::move(ms), std::move(cpu));
   state.counters["descriptor_length"] = length;
   state.counters["bytes_per_place"] = static_cast<double>(memory.MemoryBytes()) / memory.size();
-  state.PauseTiming();
+  // After the timed loop: not counted.
   memory.RetrainPending(-1);
   (void)memory.SetNodeRetrainBudget(-1);
-  state.ResumeTiming();
 }
 
 void Sizes(benchmark::internal::Benchmark* b) {
