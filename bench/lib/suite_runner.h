@@ -92,8 +92,8 @@ std::string SuiteToMarkdown(const SuiteOutcome& outcome);
 // gamma, nu, tau_r, rule (0 tree walk, 1 best place), margin,
 // sequence_margin, sequence_hops, path_threshold, path_length, path_vote,
 // band_threshold, band_margin, band_fraction, min_votes, band_veto
-// (0 off, 1 on), column_shift (memory; shifts of the gradient block's
-// 108-value columns).
+// (0 off, 1 on), retrain_budget (-1 unlimited), column_shift (memory;
+// shifts of the gradient block's 108-value columns).
 // INVALID_ARGUMENT for another name or a value the setting cannot take.
 absl::Status SetSweepParameter(const std::string& name, double value, EvaluationConfig* config);
 
