@@ -152,9 +152,10 @@
 //      recognises what the unbudgeted memory would (a duplicate, never a
 //      merge).
 //   Why: one learn in ~200 puts its frames into hundreds of ancestors'
-//   samples; those retrains are the learn p99 at 10^5 places (BENCHMARKS.md).
-//   The budget must exceed the mean changed samples per learn (≈ 16 there),
-//   or the backlog (pending_retrains()) grows.
+//   samples, and retraining them all makes the slowest learns (0.1-0.5 s at
+//   10^5 places, BENCHMARKS.md). The budget must exceed the mean changed
+//   samples per learn (≈ 20 there: 32 keeps up, 16 does not), or the
+//   backlog (pending_retrains()) grows.
 //
 // Determinism: the same options and the same sequence of calls give the same
 // tree, models, decisions and ToProto() bytes (no clocks, no global RNG).
@@ -423,9 +424,10 @@ class PlaceMemory {
                                  std::string_view robot_id);
 
   // Learns many places at once, exactly as successive Learn() calls and a
-  // RetrainPending(-1) would (no recognition). `hierarchy`, if given, must be the SLINK hierarchy of
-  // the places' means in this order (e.g. computed in exact low-dimensional
-  // coordinates by a benchmark); otherwise it is computed here, O(N² d).
+  // RetrainPending(-1) would (no recognition). `hierarchy`, if given, must
+  // be the SLINK hierarchy of the places' means in this order (e.g. computed
+  // in exact low-dimensional coordinates by a benchmark); otherwise it is
+  // computed here, O(N² d).
   absl::Status BulkLearn(const std::vector<DetectedPlace>& places, std::string_view robot_id,
                          const SlinkHierarchy* hierarchy = nullptr);
 
@@ -559,7 +561,6 @@ class PlaceMemory {
   CandidateIndex index_;
   int64_t training_count_ = 0;
   std::set<int> pending_;  // keys of the stale nodes
-
   // Learning's reusable buffer; not state.
   struct Scratch {
     std::vector<FrameRef> sample;
