@@ -6,7 +6,7 @@
 //                 [--duration|--seconds 30] [--worker-threads N] [--width 640 --height 480]
 //                 [--gardens-point DIR] [--robots 64 --fps 10] [--json]
 //                 [--find-capacity [--max-robots 256] [--max-p99-ms 100]
-//                                  [--max-late-fraction 0.01]]
+//                                  [--max-late-fraction 0.01] [--probe-attempts 2]]
 //                 [--tls-ca CA.pem [--tls-cert C.pem --tls-key K.pem]] [--token-file F]
 //
 // Saturated (default): for each stream count, N Navigate streams of 640x480
@@ -25,7 +25,8 @@
 //
 // --find-capacity: the largest robot count sustained at --fps (default 10)
 // with p99 < --max-p99-ms, no gRPC error and at most --max-late-fraction of
-// the frames late, by doubling then bisection up to --max-robots
+// the frames late, by doubling then bisection up to --max-robots, a count
+// failing --probe-attempts probes in a row before it counts as not sustained
 // (bench/lib/capacity_search.h). Each probe runs for --seconds (its frame
 // budget is fps x seconds; --frames-per-stream is refused) on maps of its
 // own, created for it: a reused map would have learned the earlier probes'
@@ -88,6 +89,7 @@ struct Flags {
   bool json = false;
   bool find_capacity = false;
   int max_robots = 256;
+  int probe_attempts = 2;
   topos::bench::SustainCriteria criteria;
   topos::client::ChannelSecurity security;  // --server only
 };
@@ -152,6 +154,11 @@ int ParseFlags(int argc, char** argv, Flags* flags) {
   app.add_option("--max-robots", flags->max_robots,
                  "--find-capacity: the largest count probed, 1..256 (default 256)")
       ->check(CLI::Range(1, 256))
+      ->needs(find_capacity);
+  app.add_option("--probe-attempts", flags->probe_attempts,
+                 "--find-capacity: probes of a count before it counts as not sustained, 1..5 "
+                 "(default 2: one neighbour's stall does not end the search)")
+      ->check(CLI::Range(1, 5))
       ->needs(find_capacity);
   app.add_option("--max-p99-ms", flags->criteria.max_p99_ms,
                  "--find-capacity: sustained needs p99 latency below this (default 100)")
@@ -368,7 +375,7 @@ int FindCapacity(const Flags& flags, const Target& target, const std::string& ru
   std::fflush(text);
   int probe_index = 0;
   absl::StatusOr<topos::bench::CapacityResult> result =
-      topos::bench::FindCapacity(flags.max_robots, [&](int robots) -> absl::StatusOr<bool> {
+      topos::bench::FindCapacity(flags.max_robots, flags.probe_attempts, [&](int robots) -> absl::StatusOr<bool> {
         ++probe_index;
         // Fresh maps for every probe (the file comment says why).
         absl::StatusOr<Measured> m = Measure(

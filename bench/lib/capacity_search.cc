@@ -27,15 +27,23 @@ bool Sustained(const LoadResult& load, const SustainCriteria& criteria, std::str
 }
 
 absl::StatusOr<CapacityResult> FindCapacity(
-    int max_robots, const std::function<absl::StatusOr<bool>(int robots)>& probe) {
+    int max_robots, int attempts, const std::function<absl::StatusOr<bool>(int robots)>& probe) {
   if (max_robots < 1) {
     return absl::InvalidArgumentError(absl::StrCat("max_robots is ", max_robots, "; >= 1 needed"));
   }
+  if (attempts < 1) {
+    return absl::InvalidArgumentError(absl::StrCat("attempts is ", attempts, "; >= 1 needed"));
+  }
   CapacityResult result;
+  // Rule 1: up to `attempts` probes of one count, until one holds.
   auto run = [&](int robots) -> absl::StatusOr<bool> {
-    absl::StatusOr<bool> sustained = probe(robots);
-    if (sustained.ok()) result.probes.push_back({robots, *sustained});
-    return sustained;
+    for (int attempt = 0; attempt < attempts; ++attempt) {
+      absl::StatusOr<bool> sustained = probe(robots);
+      if (!sustained.ok()) return sustained;
+      result.probes.push_back({robots, *sustained});
+      if (*sustained) return true;
+    }
+    return false;
   };
   // Rule 2: `sustained` is the largest N that held, `failed` the smallest
   // that did not (max_robots + 1: none yet).

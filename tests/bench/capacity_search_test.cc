@@ -4,7 +4,10 @@
 #include "bench/lib/capacity_search.h"
 
 #include <cmath>
+#include <map>
 #include <set>
+#include <utility>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "gtest/gtest.h"
@@ -17,7 +20,7 @@ TEST(FindCapacityTest, FindsEveryThresholdWithinTheProbeBound) {
     for (int threshold = 0; threshold <= max_robots + 2; ++threshold) {
       std::set<int> probed;
       absl::StatusOr<CapacityResult> result =
-          FindCapacity(max_robots, [&](int robots) -> absl::StatusOr<bool> {
+          FindCapacity(max_robots, /*attempts=*/1, [&](int robots) -> absl::StatusOr<bool> {
             EXPECT_GE(robots, 1);
             EXPECT_LE(robots, max_robots);
             EXPECT_TRUE(probed.insert(robots).second) << robots << " probed twice";
@@ -38,7 +41,7 @@ TEST(FindCapacityTest, FindsEveryThresholdWithinTheProbeBound) {
 
 TEST(FindCapacityTest, DoublesThenBisects) {
   absl::StatusOr<CapacityResult> result =
-      FindCapacity(256, [](int robots) -> absl::StatusOr<bool> { return robots <= 37; });
+      FindCapacity(256, /*attempts=*/1, [](int robots) -> absl::StatusOr<bool> { return robots <= 37; });
   ASSERT_TRUE(result.ok());
   std::vector<int> order;
   for (const CapacityProbe& p : result->probes) order.push_back(p.robots);
@@ -48,15 +51,43 @@ TEST(FindCapacityTest, DoublesThenBisects) {
 
 TEST(FindCapacityTest, AProbeErrorEndsTheSearch) {
   int calls = 0;
-  absl::StatusOr<CapacityResult> result = FindCapacity(64, [&](int robots) -> absl::StatusOr<bool> {
+  absl::StatusOr<CapacityResult> result = FindCapacity(64, /*attempts=*/2, [&](int robots) -> absl::StatusOr<bool> {
     ++calls;
     if (robots == 4) return absl::UnavailableError("server gone");
     return true;
   });
   EXPECT_EQ(result.status().code(), absl::StatusCode::kUnavailable);
   EXPECT_EQ(calls, 3);
-  EXPECT_EQ(FindCapacity(0, [](int) -> absl::StatusOr<bool> { return true; }).status().code(),
+  EXPECT_EQ(FindCapacity(0, 1, [](int) -> absl::StatusOr<bool> { return true; }).status().code(),
             absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FindCapacity(8, 0, [](int) -> absl::StatusOr<bool> { return true; }).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+// Rule 1's second attempt: a count that fails once (a neighbour's stall)
+// and holds when probed again does not end the doubling; a count that fails
+// every attempt does, and each attempt is recorded.
+TEST(FindCapacityTest, AFailureIsTakenOnlyAfterEveryAttemptFailed) {
+  std::map<int, int> calls;
+  absl::StatusOr<CapacityResult> result =
+      FindCapacity(256, /*attempts=*/2, [&](int robots) -> absl::StatusOr<bool> {
+        const int call = ++calls[robots];
+        if (robots == 4 && call == 1) return false;  // one noisy probe
+        return robots <= 20;
+      });
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->capacity_robots, 20);
+  EXPECT_EQ(calls[4], 2);
+  EXPECT_EQ(calls[32], 2);  // failed twice: the bisection starts below it
+  EXPECT_EQ(calls[21], 2);
+  EXPECT_EQ(calls[20], 1);
+  std::vector<std::pair<int, bool>> order;
+  for (const CapacityProbe& p : result->probes) order.push_back({p.robots, p.sustained});
+  const std::vector<std::pair<int, bool>> expected = {
+      {1, true},  {2, true},   {4, false},  {4, true},   {8, true},   {16, true},  {32, false},
+      {32, false}, {24, false}, {24, false}, {20, true}, {22, false}, {22, false}, {21, false},
+      {21, false}};
+  EXPECT_EQ(order, expected);
 }
 
 LoadResult Clean() {

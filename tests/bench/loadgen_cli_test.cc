@@ -44,7 +44,8 @@ TEST_F(LoadgenCliTest, HelpListsEveryFlag) {
         "--duration",      "--worker-threads", "--width",        "--height",
         "--fps",           "--gardens-point",  "--tls-ca",       "--tls-cert",
         "--tls-key",       "--token-file",     "--seconds",      "--json",
-        "--find-capacity", "--max-robots",     "--max-p99-ms",   "--max-late-fraction"}) {
+        "--find-capacity", "--max-robots",     "--max-p99-ms",   "--max-late-fraction",
+        "--probe-attempts"}) {
     EXPECT_THAT(help.out, HasSubstr(flag));
   }
   EXPECT_THAT(help.out, HasSubstr("TOPOS_TLS_CA"));

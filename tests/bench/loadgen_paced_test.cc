@@ -107,7 +107,10 @@ TEST_F(LoadgenPacedTest, JsonRowsCarryEveryKey) {
 }
 
 TEST_F(LoadgenPacedTest, FindCapacityIsBoundedAndAgreesWithItsProbes) {
-  CliResult run = Run({"--find-capacity", "--max-robots", "2", "--seconds", "2", "--fps", "5"});
+  // One attempt per count, so each count is probed once (capacity_search_test
+  // covers the repeats of a failed count).
+  CliResult run = Run({"--find-capacity", "--max-robots", "2", "--seconds", "2", "--fps", "5",
+                       "--probe-attempts", "1"});
   ASSERT_EQ(run.exit_code, 0) << run.err;
   std::vector<Struct> objects = JsonLines(run.out);
   ASSERT_GE(objects.size(), 2u) << run.out;  // at least one probe, then the result
