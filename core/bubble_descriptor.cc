@@ -18,6 +18,7 @@
 #include "core/bubble_cell_means.h"
 #include "core/bubble_invariants.h"
 #include "core/illumination_simd.h"
+#include "core/working_size.h"
 #include "opencv2/imgproc.hpp"
 
 namespace topos {
@@ -327,12 +328,9 @@ double BubbleDescriptor::FocalLengthForWidth(int width) const {
 absl::StatusOr<cv::Mat> BubbleDescriptor::ToWorkingSize(const cv::Mat& frame) const {
   TOPOS_RETURN_IF_ERROR(CheckFrame(frame, "frame"));
   if (frame.cols <= options_.working_width) return frame;
-  const int height =
-      std::max(1, static_cast<int>(std::lround(static_cast<double>(frame.rows) *
-                                               options_.working_width / frame.cols)));
   cv::Mat resized;
   try {
-    ResizeArea(frame, cv::Size(options_.working_width, height), resized);
+    ResizeArea(frame, WorkingSize(frame.size(), options_.working_width), resized);
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("resizing the frame failed: ", e.what()));
   }

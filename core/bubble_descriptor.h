@@ -3,7 +3,7 @@
 // DescriptorExtractor.
 //
 // Compute(frame) runs, in order:
-//   1. Working size. A frame wider than `working_width` is first resized
+//   1. Working size (core/working_size.h). A frame wider than `working_width` is first resized
 //      with INTER_AREA to that width (height in proportion; core/area_resize.h,
 //      cv::resize's result made faster). A 4000 x 3000
 //      photo therefore costs about as much as a 640 x 480 frame, and the
