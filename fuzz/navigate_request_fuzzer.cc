@@ -34,6 +34,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }();
   // A small limit keeps each input fast; the limit check is what is fuzzed.
   static const topos::server::ImageDecoder decoder(1 << 20);
+  static const topos::server::DecodeOptions decode{extractor->options().working_width};
   topos::v1::NavigateRequest request;
   if (!request.ParseFromArray(data, static_cast<int>(size))) return 0;
   if (request.has_open()) {
@@ -41,8 +42,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)topos::server::ParseMapName(request.open().map(), "open.map");
   }
   if (request.has_frame()) {
-    absl::StatusOr<topos::FrameFeatures> features =
-        topos::server::DescribeFrame(request.frame(), *extractor, decoder, "frame", nullptr);
+    absl::StatusOr<topos::FrameFeatures> features = topos::server::DescribeFrame(
+        request.frame(), *extractor, decoder, decode, "frame", nullptr);
     if (!features.ok()) {
       Check(features.status().message().find("frame") != absl::string_view::npos);
     }

@@ -9,8 +9,9 @@ namespace topos::server {
 
 absl::StatusOr<FrameFeatures> DescribeFrame(const topos::v1::Frame& frame,
                                             const DescriptorExtractor& extractor,
-                                            const ImageDecoder& decoder, const std::string& field,
-                                            ServerMetrics* metrics) {
+                                            const ImageDecoder& decoder,
+                                            const DecodeOptions& decode_options,
+                                            const std::string& field, ServerMetrics* metrics) {
   FrameFeatures features;
   if (frame.has_precomputed_descriptor()) {
     const topos::v1::Descriptor& d = frame.precomputed_descriptor();
@@ -35,7 +36,7 @@ absl::StatusOr<FrameFeatures> DescribeFrame(const topos::v1::Frame& frame,
   const Stopwatch decode;
   absl::StatusOr<cv::Mat> pixels;
   if (frame.has_encoded_image()) {
-    pixels = decoder.DecodeEncoded(frame.encoded_image(), field + ".encoded_image");
+    pixels = decoder.DecodeEncoded(frame.encoded_image(), field + ".encoded_image", decode_options);
   } else if (frame.has_raw_image()) {
     pixels = decoder.DecodeRaw(frame.raw_image(), field + ".raw_image");
   } else {

@@ -4,7 +4,8 @@
 // alike.
 //
 // Images are decoded by ImageDecoder (which refuses anything malformed or
-// too large) and described by the map's DescriptorExtractor; a precomputed
+// too large; with `decode_options`, the map's working width, a wide JPEG is decoded
+// at reduced scale) and described by the map's DescriptorExtractor; a precomputed
 // descriptor must carry the extractor's fingerprint and pass the frame
 // checks of core (ValidateFrameFeatures).
 //
@@ -28,8 +29,9 @@ namespace topos::server {
 // times go to `metrics` unless it is null.
 absl::StatusOr<FrameFeatures> DescribeFrame(const topos::v1::Frame& frame,
                                             const DescriptorExtractor& extractor,
-                                            const ImageDecoder& decoder, const std::string& field,
-                                            ServerMetrics* metrics);
+                                            const ImageDecoder& decoder,
+                                            const DecodeOptions& decode_options,
+                                            const std::string& field, ServerMetrics* metrics);
 
 }  // namespace topos::server
 

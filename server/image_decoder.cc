@@ -1,9 +1,11 @@
 #include "server/image_decoder.h"
 
+#include <limits>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "base/field_status.h"
+#include "core/working_size.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 
@@ -23,7 +25,35 @@ absl::Status CheckPixels(int64_t width, int64_t height, int64_t max_pixels,
   return absl::OkStatus();
 }
 
+// ceil(a / n) for positive a: libjpeg's scaled output size
+// (jpeg_calc_output_dimensions rounds up).
+int64_t DivideRoundingUp(int64_t a, int n) { return (a + n - 1) / n; }
+
 }  // namespace
+
+int ReducedDecodeScale(int64_t width, int64_t height, const DecodeOptions& options) {
+  if (options.working_width <= 0 || width <= 0 || height <= 0) return 1;
+  // Past int, cv::Size cannot hold the frame (the pixel limit refuses it
+  // anyway).
+  if (width > std::numeric_limits<int>::max() || height > std::numeric_limits<int>::max()) {
+    return 1;
+  }
+  const cv::Size working = WorkingSize(cv::Size(static_cast<int>(width), static_cast<int>(height)),
+                                       options.working_width);
+  for (const int n : {8, 4, 2}) {
+    const cv::Size reduced(static_cast<int>(DivideRoundingUp(width, n)),
+                           static_cast<int>(DivideRoundingUp(height, n)));
+    // At least n times the working width, so the reduced frame loses no
+    // resolution the descriptor uses (it is shrunk to the working width or
+    // is exactly that), and the same working frame (ceil may round the
+    // aspect ratio to another working height).
+    if (width >= int64_t{n} * options.working_width &&
+        WorkingSize(reduced, options.working_width) == working) {
+      return n;
+    }
+  }
+  return 1;
+}
 
 absl::StatusOr<ImageHeader> ParseImageHeader(std::string_view data, const std::string& field) {
   absl::StatusOr<ImageHeader> header = ReadImageHeader(data);
@@ -32,7 +62,8 @@ absl::StatusOr<ImageHeader> ParseImageHeader(std::string_view data, const std::s
 }
 
 absl::StatusOr<cv::Mat> ImageDecoder::DecodeEncoded(const topos::v1::EncodedImage& image,
-                                                    const std::string& field_prefix) const {
+                                                    const std::string& field_prefix,
+                                                    const DecodeOptions& options) const {
   const std::string data_field = field_prefix + ".data";
   const std::string_view data = image.data();
   absl::StatusOr<ImageHeader> header = ParseImageHeader(data, data_field);
@@ -57,15 +88,27 @@ absl::StatusOr<cv::Mat> ImageDecoder::DecodeEncoded(const topos::v1::EncodedImag
                                         ? "JPEG is truncated (no end-of-image marker)"
                                         : "PNG is truncated (no IEND chunk)");
   }
+  const int scale = header->format == ImageFormat::kJpeg
+                        ? ReducedDecodeScale(header->width, header->height, options)
+                        : 1;
+  // IMREAD_REDUCED_GRAYSCALE_n sets the scale; with IMREAD_ANYCOLOR a colour
+  // JPEG still decodes as BGR and a grey one as grey (OpenCV picks the
+  // channels from IMREAD_COLOR / IMREAD_ANYCOLOR and the scale from the
+  // REDUCED bits; tests/server/reduced_decode_test.cc checks both).
+  int flags = cv::IMREAD_ANYCOLOR;
+  if (scale == 2) flags |= cv::IMREAD_REDUCED_GRAYSCALE_2;
+  if (scale == 4) flags |= cv::IMREAD_REDUCED_GRAYSCALE_4;
+  if (scale == 8) flags |= cv::IMREAD_REDUCED_GRAYSCALE_8;
   cv::Mat decoded;
   try {
     const cv::Mat buffer(1, static_cast<int>(data.size()), CV_8UC1, const_cast<char*>(data.data()));
-    decoded = cv::imdecode(buffer, cv::IMREAD_ANYCOLOR);
+    decoded = cv::imdecode(buffer, flags);
   } catch (const cv::Exception& e) {
     return InvalidField(data_field, absl::StrCat("image does not decode: ", e.what()));
   }
   if (decoded.empty()) return InvalidField(data_field, "image does not decode");
-  if (decoded.cols != header->width || decoded.rows != header->height) {
+  if (decoded.cols != DivideRoundingUp(header->width, scale) ||
+      decoded.rows != DivideRoundingUp(header->height, scale)) {
     return InvalidField(data_field, "decoded image size differs from its header");
   }
   if (decoded.type() != CV_8UC3 && decoded.type() != CV_8UC1) {

@@ -34,6 +34,7 @@ absl::StatusOr<std::unique_ptr<MapRuntime>> MapRuntime::Load(const std::string& 
   }
   runtime->options_ = std::move(pipeline->options);
   runtime->extractor_ = std::move(pipeline->extractor);
+  runtime->decode_options_.working_width = runtime->options_.descriptor.working_width;
   TOPOS_ASSIGN_OR_RETURN(runtime->writer_,
                          MapWriter::Load(map_id, runtime->options_.memory, store, metrics));
   return runtime;

@@ -30,6 +30,7 @@
 #include "absl/status/statusor.h"
 #include "core/descriptor_extractor.h"
 #include "core/pipeline_options.h"
+#include "server/image_decoder.h"
 #include "server/map_watchers.h"
 #include "server/map_writer.h"
 #include "server/metrics.h"
@@ -57,6 +58,9 @@ class MapRuntime {
   const std::string& name() const { return name_; }
   const PipelineOptions& options() const { return options_; }
   const DescriptorExtractor& extractor() const { return *extractor_; }
+  // How its frames are decoded: at reduced scale where the descriptor's
+  // working width allows (server/image_decoder.h).
+  const DecodeOptions& decode_options() const { return decode_options_; }
 
   MapWriter& writer() const { return *writer_; }
   MapWatchers& watchers() const { return *watchers_; }
@@ -87,6 +91,7 @@ class MapRuntime {
   storage::MapStore* const store_;
   PipelineOptions options_;
   std::unique_ptr<DescriptorExtractor> extractor_;
+  DecodeOptions decode_options_;
   std::unique_ptr<MapWriter> writer_;
   std::unique_ptr<MapWatchers> watchers_;
   std::unique_ptr<SessionAttachments> sessions_;

@@ -317,7 +317,8 @@ absl::Status RobotSession::ProcessFrame(const topos::v1::Frame& frame, const Ima
     return absl::OkStatus();
   }
   absl::StatusOr<FrameFeatures> features =
-      DescribeFrame(frame, runtime_->extractor(), decoder, "frame", metrics_);
+      DescribeFrame(frame, runtime_->extractor(), decoder, runtime_->decode_options(), "frame",
+                    metrics_);
   if (!features.ok()) return refuse(features.status());
   const Stopwatch detect;
   absl::StatusOr<FrameResult> result = detector_.Push(frame.sequence_number(), *features);

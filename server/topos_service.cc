@@ -195,6 +195,7 @@ grpc::ServerUnaryReactor* ToposService::Recognize(grpc::CallbackServerContext* c
       TOPOS_RETURN_IF_ERROR(CallStillWanted(context));
       TOPOS_ASSIGN_OR_RETURN(FrameFeatures features,
                              DescribeFrame(request->frames(i), runtime->extractor(), env_->decoder,
+                                           runtime->decode_options(),
                                            absl::StrCat("frames[", i, "]"), env_->metrics));
       ids.push_back(request->frames(i).sequence_number());
       // The memory holds the detector's place view of each frame.
