@@ -10,12 +10,14 @@
 #include "bench/lib/load_generator.h"
 #include "bench/lib/synthetic_descriptors.h"
 #include "benchmark/benchmark.h"
+#include "core/area_resize.h"
 #include "core/frame_features.h"
+#include "core/place_thumbnail.h"
+#include "core/working_size.h"
 #include "grpcpp/grpcpp.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 #include "server/image_decoder.h"
-#include "core/place_thumbnail.h"
 #include "server/topos_server.h"
 #include "storage/map_store.h"
 #include "topos/v1/topos_service.grpc.pb.h"
@@ -101,8 +103,8 @@ BENCHMARK(BM_PlaceThumbnail)
 // A real GardensPoint day frame at the given size as a quality-90 JPEG (the
 // bytes BM_JpegDecode decodes); a noise JPEG when the data is absent.
 std::string DayFrameJpeg(int width, int height) {
-  const std::filesystem::path path = std::filesystem::path(TOPOS_DATA_DIR) /
-                                     "GardensPointWalking" / "day_right" / "Image000.jpg";
+  const std::filesystem::path path =
+      std::filesystem::path(TOPOS_DATA_DIR) / "GardensPointWalking" / "day_right" / "Image000.jpg";
   cv::Mat frame = cv::imread(path.string(), cv::IMREAD_COLOR);
   if (frame.empty()) return NoiseJpeg(width, height);
   cv::resize(frame, frame, cv::Size(width, height), 0, 0, cv::INTER_AREA);
@@ -114,7 +116,14 @@ std::string DayFrameJpeg(int width, int height) {
 // BM_DecodePath/<W>x<H>/server: the server's decode path (header checks,
 // trailer check, decode) on the same bytes as BM_DecodePath/<W>x<H>/imdecode,
 // a plain cv::imdecode(IMREAD_COLOR); their ratio is the path's overhead.
-void BM_DecodePath(benchmark::State& state, int width, int height, bool server_path) {
+// .../full_to_working and .../reduced_to_working: the server's decode path
+// and then the descriptor's shrink to the map default's 640-px working
+// frame (core/working_size.h + ResizeArea, as BubbleDescriptor step 1),
+// without and with the reduced-scale JPEG decode (DecodeOptions); their
+// ratio is what the scaled IDCT saves a frame.
+enum class DecodeMode { kServer, kImdecode, kFullToWorking, kReducedToWorking };
+
+void BM_DecodePath(benchmark::State& state, int width, int height, DecodeMode mode) {
   const int threads = cv::getNumThreads();
   cv::setNumThreads(1);
   topos::v1::EncodedImage image;
@@ -122,32 +131,49 @@ void BM_DecodePath(benchmark::State& state, int width, int height, bool server_p
   image.set_width(width);
   image.set_height(height);
   const server::ImageDecoder decoder(16 << 20);
+  constexpr int kWorkingWidth = 640;
+  const server::DecodeOptions options{mode == DecodeMode::kReducedToWorking ? kWorkingWidth : 0};
   const cv::Mat buffer(1, static_cast<int>(image.data().size()), CV_8UC1,
                        const_cast<char*>(image.data().data()));
+  cv::Mat working;
   for (auto _ : state) {
-    if (server_path) {
-      auto decoded = decoder.DecodeEncoded(image, "frame");
-      if (!decoded.ok()) {
-        state.SkipWithError(std::string(decoded.status().message()).c_str());
-        break;
-      }
-      benchmark::DoNotOptimize(decoded->data);
-    } else {
+    if (mode == DecodeMode::kImdecode) {
       cv::Mat decoded = cv::imdecode(buffer, cv::IMREAD_COLOR);
       benchmark::DoNotOptimize(decoded.data);
+      continue;
     }
+    auto decoded = decoder.DecodeEncoded(image, "frame", options);
+    if (!decoded.ok()) {
+      state.SkipWithError(std::string(decoded.status().message()).c_str());
+      break;
+    }
+    if (mode == DecodeMode::kServer) {
+      benchmark::DoNotOptimize(decoded->data);
+      continue;
+    }
+    if (decoded->cols > kWorkingWidth) {
+      ResizeArea(*decoded, WorkingSize(decoded->size(), kWorkingWidth), working);
+    } else {
+      working = *decoded;
+    }
+    benchmark::DoNotOptimize(working.data);
   }
   state.counters["jpeg_bytes"] = static_cast<double>(image.data().size());
   cv::setNumThreads(threads);
 }
 
 [[maybe_unused]] const bool kDecodePathRegistered = [] {
-  for (const auto& [width, height] : {std::pair{640, 480}, {960, 540}, {1280, 720}}) {
+  for (const auto& [width, height] : {std::pair{640, 480}, {960, 540}, {1280, 720}, {1920, 1080}}) {
     const std::string dims = std::to_string(width) + "x" + std::to_string(height);
-    for (const bool server_path : {true, false}) {
-      benchmark::RegisterBenchmark(
-          ("BM_DecodePath/" + dims + (server_path ? "/server" : "/imdecode")).c_str(),
-          BM_DecodePath, width, height, server_path)
+    std::vector<std::pair<std::string, DecodeMode>> modes = {{"server", DecodeMode::kServer},
+                                                             {"imdecode", DecodeMode::kImdecode}};
+    if (width >= 1280) {
+      modes.push_back({"full_to_working", DecodeMode::kFullToWorking});
+      modes.push_back({"reduced_to_working", DecodeMode::kReducedToWorking});
+    }
+    for (const auto& [name, mode] : modes) {
+      benchmark::RegisterBenchmark(("BM_DecodePath/" + dims + "/" + name).c_str(), BM_DecodePath,
+                                   width, height, mode)
           ->Unit(benchmark::kMicrosecond);
     }
   }
