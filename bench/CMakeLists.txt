@@ -26,7 +26,7 @@ if(benchmark_srcs)
   target_compile_definitions(topos-bench PRIVATE TOPOS_DATA_DIR="${TOPOS_DATA_DIR}")
 endif()
 
-foreach(tool eval sim loadgen crashloop stall coldstart soak)
+foreach(tool eval sim loadgen crashloop stall coldstart soak upscale)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${tool}_main.cc)
     add_executable(topos-${tool} ${CMAKE_CURRENT_SOURCE_DIR}/${tool}_main.cc)
     target_link_libraries(topos-${tool} PRIVATE ${_bench_deps} CLI11::CLI11)
