@@ -177,6 +177,9 @@ absl::StatusOr<PipelineOptions> ResolveMapConfig(const topos::v1::MapConfig& con
     }
     m.min_own_place_svm_votes = votes;
   }
+  // Bounded retraining changes no decision of the best-place rule only; the
+  // tree walk retrains every changed node at once (core/place_memory.h).
+  if (m.rule == RecognitionRule::kTreeWalk) m.node_retrain_budget = -1;
   if (absl::Status s = m.Validate(); !s.ok()) return Section(s, "map.config.memory");
   if (absl::Status s = settings.Validate(); !s.ok()) return Section(s, "map.config");
   return settings;

@@ -160,6 +160,15 @@ PipelineOptions DefaultPipelineOptions() {
   // 114 -> 114 (docs/evaluation/evidence-checks.md). A floor on every place
   // cost two thirds of the true recognitions to the side.
   o.memory.min_own_place_svm_votes = 0.01;
+  // Bounded retraining (core/place_memory.h): the best-place rule reads no
+  // internal-node model, so a budget changes no decision (the report pairs
+  // decide identically at budgets -1, 0 and 32:
+  // docs/evaluation/bounded-retraining.md) and bounds the slowest learn at
+  // 10^5 places (2 605 SVMs, 475 ms -> 33 SVMs, 32 ms; BENCHMARKS.md). 32
+  // keeps up with the ≈ 20 changed samples per learn there; 16 does not.
+  // ResolveMapConfig turns it off for the tree walk, which would recognise
+  // less.
+  o.memory.node_retrain_budget = 32;
   o.DeriveLengths();
   return o;
 }

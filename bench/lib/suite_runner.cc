@@ -375,6 +375,9 @@ absl::Status SetSweepParameter(const std::string& name, double value, Evaluation
   } else if (name == "rule") {
     TOPOS_RETURN_IF_ERROR(need_int());
     c->memory.rule = static_cast<RecognitionRule>(as_int);
+    // As MapConfig: the tree walk retrains at once (set retrain_budget after
+    // the rule to measure it with a budget).
+    if (c->memory.rule == RecognitionRule::kTreeWalk) c->memory.node_retrain_budget = -1;
   } else if (name == "margin") {
     c->memory.recognition_margin = value;
   } else if (name == "sequence_margin") {

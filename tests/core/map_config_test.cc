@@ -79,6 +79,7 @@ TEST(MapConfigTest, StoredConfigWithoutTheRulesKeepsCoherencyAndTheTreeWalk) {
   EXPECT_EQ(stored->detector.segmentation, Segmentation::kCoherency);
   EXPECT_EQ(stored->detector.stream_mean_prior_frames, 0);
   EXPECT_EQ(stored->memory.rule, RecognitionRule::kTreeWalk);
+  EXPECT_EQ(stored->memory.node_retrain_budget, -1);  // the tree walk retrains at once
   EXPECT_EQ(stored->memory.max_column_shift, 0);
   EXPECT_EQ(stored->memory.view_column_length, 0);
 
@@ -93,6 +94,8 @@ TEST(MapConfigTest, StoredConfigWithoutTheRulesKeepsCoherencyAndTheTreeWalk) {
   EXPECT_EQ(stored->detector.segmentation, Segmentation::kViewChange);
   EXPECT_EQ(stored->detector.change_window, 4);
   EXPECT_EQ(stored->memory.rule, RecognitionRule::kBestPlace);
+  EXPECT_EQ(stored->memory.node_retrain_budget,
+            DefaultPipelineOptions().memory.node_retrain_budget);
   EXPECT_EQ(stored->memory.recognition_margin, 0.125);
   EXPECT_EQ(stored->memory.max_column_shift, 1);
 

@@ -41,6 +41,7 @@ TEST(PipelineDefaultsTest, MapDefaultsAreTheDocumentedValues) {
   EXPECT_DOUBLE_EQ(o.detector.change_threshold, 0.2);
   EXPECT_EQ(o.detector.stream_mean_prior_frames, 0);
   EXPECT_EQ(o.memory.rule, RecognitionRule::kBestPlace);
+  EXPECT_EQ(o.memory.node_retrain_budget, 32);  // bounded retraining
   EXPECT_DOUBLE_EQ(o.memory.recognition_margin, 0.05);
   EXPECT_DOUBLE_EQ(o.memory.sequence_margin, 0.05);
   EXPECT_EQ(o.memory.sequence_hops, 1);
@@ -78,6 +79,7 @@ TEST(PipelineDefaultsTest, ThesisPresetIsTheFreiburgAdaptiveGammaLaunch) {
   EXPECT_DOUBLE_EQ(o.memory.svm.gamma, 1.0);  // the original's RBF γ
   EXPECT_EQ(o.detector.segmentation, Segmentation::kCoherency);
   EXPECT_EQ(o.memory.rule, RecognitionRule::kTreeWalk);
+  EXPECT_EQ(o.memory.node_retrain_budget, -1);
   EXPECT_EQ(o.memory.max_column_shift, 0);
 }
 
