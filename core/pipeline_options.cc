@@ -142,14 +142,6 @@ PipelineOptions DefaultPipelineOptions() {
   // three false merges 0.5-0.7 m to the side (precision 0.96 -> 0.88;
   // docs/evaluation/path-rule.md). A map that wants the night recall can
   // set it.
-  // The band rule (MapConfig memory.band_threshold: sequence-verified
-  // recognition) stays off too: the validation pairs chose τ_band 0.5, a
-  // margin of 0.25 and half the frames (smaller margins merged wrong places
-  // on the synthetic sunny pairs: 14 false of 22 at 0.1), and on the report
-  // pairs, old and fresh (sim seeds 21-28), it added 12 true recognitions
-  // and no false merge, but two report groups stay below precision 0.95
-  // through rules 1-2's own false merges across light (docs/evaluation/
-  // band-rule.md), the bar set for a new default.
   // A place the observing robot itself learned is recognised only with
   // some SVM vote (Σ_j w_j η_j >= 0.01), not by ρ alone: every traced false
   // merge across a sideways shift plus a change of light was the robot's
@@ -169,6 +161,19 @@ PipelineOptions DefaultPipelineOptions() {
   // ResolveMapConfig turns it off for the tree walk, which would recognise
   // less.
   o.memory.node_retrain_budget = 32;
+  // The band rule (MapConfig memory.band_threshold: sequence-verified
+  // recognition): a place rules 1-2 decline is recognised when its frames
+  // align along a SeqSLAM band with one candidate's stored frames, scoring
+  // > 0.5 and beating every other candidate's band by 0.25, the band holding
+  // half of its frames. Re-chosen with the floor above on the validation
+  // pairs: smaller margins merged wrong places across a sideways shift plus
+  // a change of light (23 false of 48 on sites 41-48 at 0.05); 0.25 made
+  // none (+13 true over the map defaults). Reported once on fresh sites
+  // 51-58: 125 + 0 -> 127 + 0; over every report pair 492 + 2 -> 507 + 2
+  // (docs/evaluation/band-rule.md). Costs ~2 ms CPU per declined place.
+  o.memory.band_threshold = 0.5;
+  o.memory.band_margin = 0.25;
+  o.memory.band_fraction = 0.5;
   o.DeriveLengths();
   return o;
 }

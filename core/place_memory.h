@@ -57,8 +57,9 @@
 //   memories beyond exact_walk_max_places the places within sequence_hops
 //   links of path_place_id join the candidate index's candidates, so the
 //   cost per place stays bounded.
-//   The band rule (band_threshold finite; off by default and in maps stored
-//   before it): when rules 1-2 declined, the frames decide. D's frames, in
+//   The band rule (band_threshold finite; off in this struct and in maps
+//   stored before it; on in the map defaults, core/pipeline_options.cc):
+//   when rules 1-2 declined, the frames decide. D's frames, in
 //   stream order, are aligned SeqSLAM-style (core/sequence_band.h: the
 //   mean ρ per frame along a diagonal band of slope 0.8, 1 or 1.25) with
 //   the stored frames, in stored order, of the 3 best places by g, of their

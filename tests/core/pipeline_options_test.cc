@@ -53,7 +53,12 @@ TEST(PipelineDefaultsTest, MapDefaultsAreTheDocumentedValues) {
   // The SVM-vote floor on the robot's own places: 0.01, chosen on the
   // validation pairs (docs/evaluation/evidence-checks.md).
   EXPECT_DOUBLE_EQ(o.memory.min_own_place_svm_votes, 0.01);
-  EXPECT_FALSE(o.memory.band_rule());
+  // The band rule: τ_band 0.5, margin 0.25, half the frames, re-chosen
+  // with the floor on the validation pairs (docs/evaluation/band-rule.md).
+  EXPECT_TRUE(o.memory.band_rule());
+  EXPECT_DOUBLE_EQ(o.memory.band_threshold, 0.5);
+  EXPECT_DOUBLE_EQ(o.memory.band_margin, 0.25);
+  EXPECT_DOUBLE_EQ(o.memory.band_fraction, 0.5);
   EXPECT_FALSE(o.memory.band_veto);
 }
 
