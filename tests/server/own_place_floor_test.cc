@@ -8,6 +8,7 @@
 // correlate ≈ 1 with themselves and little with each other, so rules 1-2
 // (τ_r, margin) accept every revisit. The floor must survive a restart (the
 // memory is restored from its stored state, not from the config).
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -23,12 +24,15 @@ namespace {
 using topos::v1::NavigateEvent;
 
 // The coherency detector cuts SyntheticRun at its transitions; the best-place
-// rule with the map defaults' τ_r and margins; no SVM votes.
+// rule with the map defaults' τ_r and margins; no SVM votes. The band rule
+// is off: it is not floored, and it would recognise the floored place by its
+// frames' band (this test is about rules 1-2's floor).
 topos::v1::MapConfig ViewOnlyConfig() {
   topos::v1::MapConfig config;
   config.mutable_detector()->set_segmentation(topos::v1::SEGMENTATION_COHERENCY);
   config.mutable_memory()->set_recognition_rule(topos::v1::RECOGNITION_RULE_BEST_PLACE);
   config.mutable_memory()->set_svm_gamma(1000.0);
+  config.mutable_memory()->set_band_threshold(std::numeric_limits<double>::infinity());
   return config;
 }
 
