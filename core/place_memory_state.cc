@@ -126,7 +126,9 @@ PlaceMemoryOptions OptionsFromProto(const topos::v1::PlaceMemoryOptionsState& in
   // Out of int range: -2, which Validate() names.
   if (in.has_node_retrain_budget()) {
     o.node_retrain_budget =
-        in.node_retrain_budget() > 1u << 30 ? -2 : static_cast<int>(in.node_retrain_budget());
+        in.node_retrain_budget() > static_cast<uint32_t>(std::numeric_limits<int>::max())
+            ? -2
+            : static_cast<int>(in.node_retrain_budget());
   }
   return o;
 }

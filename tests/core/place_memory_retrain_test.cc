@@ -6,6 +6,7 @@
 // with training_count(), never timed.
 #include <algorithm>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -137,7 +138,8 @@ TEST(BoundedRetrainTest, LaterLearnsSpendTheirBudgetOnTheBacklog) {
     absl::StatusOr<Decision> d = m.Learn(PlaceAt(p, 3, p), "r");
     ASSERT_TRUE(d.ok());
     ASSERT_TRUE(unbounded.Learn(PlaceAt(p, 3, p), "r").ok());
-    // Every retrained node's record is listed for persisting.
+    // Every node the budgeted memory has retrained holds the model the
+    // unbudgeted one trained (listing for persisting: the test below).
     for (int key = 0; key < m.tree().internal_count(); ++key) {
       if (!m.node(key).stale && m.node(key).model != unbounded.node(key).model) {
         ADD_FAILURE() << "node " << key << " is up to date with another model";
@@ -317,6 +319,11 @@ TEST(BoundedRetrainTest, TheBudgetIsValidated) {
   EXPECT_EQ(restored.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(restored.status().message().find("node_retrain_budget"), std::string::npos)
       << restored.status();
+  // Every budget Validate() accepts survives a save (it was cut at 2^30).
+  PlaceMemory widest = Make(WalkOptions(std::numeric_limits<int>::max()));
+  absl::StatusOr<PlaceMemory> reopened = PlaceMemory::FromProto(widest.ToProto());
+  ASSERT_TRUE(reopened.ok()) << reopened.status();
+  EXPECT_EQ(reopened->options().node_retrain_budget, std::numeric_limits<int>::max());
 }
 
 }  // namespace

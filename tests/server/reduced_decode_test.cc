@@ -4,6 +4,8 @@
 // and frames too narrow for it (or PNGs) are decoded in full.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
